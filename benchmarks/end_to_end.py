@@ -33,6 +33,7 @@ from signhunter.evaluate.stage import evaluate
 from signhunter.io.segments import read_survey
 from signhunter.synth.config import SynthConfig
 from signhunter.synth.generate import generate
+from signhunter.tables import read_table, write_table
 from signhunter.track.config import TrackConfig
 from signhunter.track.images import image_loader, with_image_sizes
 from signhunter.track.mot import tracking_metrics
@@ -79,6 +80,15 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--radius", type=float, default=15.0)
     ap.add_argument("--json", type=Path)
+    ap.add_argument(
+        "--save-detections", type=Path, help="Write the low-threshold detections table here."
+    )
+    ap.add_argument(
+        "--detections",
+        type=Path,
+        help="Reuse a table written by --save-detections (same world and model) instead of "
+        "detecting again.",
+    )
     args = ap.parse_args()
     import torch
 
@@ -94,13 +104,21 @@ def main() -> None:
     model, info = load_model(args.model)
     # one detection pass at a low threshold serves both the mAP (whose precision-recall curve
     # needs the low scores) and the pipeline (cut at detect's default threshold, as detect does:
-    # on the detector's own score, det_score for a two-stage model)
+    # on "a sign is here", det_score x sign_score for a two-stage model)
     t0 = time.perf_counter()
-    low = DetectConfig(num_workers=0, score_threshold=0.05)
-    all_dets = detect(survey.frames, survey.roots, model, low).detections
+    if args.detections is not None:
+        all_dets = read_table(args.detections, "detections")
+    else:
+        low = DetectConfig(num_workers=0, score_threshold=0.05)
+        all_dets = detect(survey.frames, survey.roots, model, low).detections
+        if args.save_detections is not None:
+            write_table(all_dets, args.save_detections, "detections")
     t_detect = time.perf_counter() - t0
-    own = "det_score" if "det_score" in all_dets.columns else "score"
-    dets = all_dets[all_dets[own] >= DetectConfig().score_threshold].reset_index(drop=True)
+    if "det_score" in all_dets.columns:
+        own = all_dets["det_score"] * all_dets["sign_score"]
+    else:
+        own = all_dets["score"]
+    dets = all_dets[own >= DetectConfig().score_threshold].reset_index(drop=True)
     detector = evaluate_detections(all_dets, ann, survey.frames)
     dets.attrs["signhunter"] = {"segments": roots}
     load, _ = image_loader(roots, None)
@@ -113,6 +131,7 @@ def main() -> None:
         "detections": len(dets),
         "detect_seconds": t_detect,
         "model": info.path,
+        "detector": {k: detector[k] for k in ("map50", "gps_error", "n_true_detections")},
     }
 
     def run_tracker(d, method):

@@ -23,6 +23,7 @@ COMMANDS = [
         "default",
         "paper",
     ],
+    [sys.executable, "-m", "benchmarks.bench_classifier", "--threads", "1"],
     [sys.executable, "benchmarks/bench_track.py"],
     [sys.executable, "-m", "benchmarks.end_to_end", "--world", "data/test"],
 ]

@@ -118,6 +118,7 @@ def run_pipeline(
         "model": info.path if config.detector_dir else "shipped default",
         "model_sha256": weights_sha,
         "transform": config.detect.transform,
+        "offsets": result.offsets,
         "score_threshold": config.detect.score_threshold,
         "skipped_images": [p for p, _ in result.skipped],
     }

@@ -48,6 +48,13 @@ def detect_command(
     transform: str = typer.Option(
         _D.transform, "--transform", help="Offset to position: spherical (paper) or geodesic."
     ),
+    offsets: str = typer.Option(
+        _D.offsets,
+        "--offsets",
+        help="Camera-frame offsets from the GPS subnet (network), the size prior of the model's "
+        "range.json (size), both fused by inverse variance (fused), or auto (fused when the "
+        "model has a range.json).",
+    ),
     batch_size: int = typer.Option(_D.batch_size, "--batch-size", help="Frames per forward pass."),
     workers: int = typer.Option(_D.num_workers, "--workers", help="Image-decoding processes."),
     chunk: int = typer.Option(
@@ -75,6 +82,7 @@ def detect_command(
     config = DetectConfig(
         score_threshold=score_threshold,
         transform=transform,
+        offsets=offsets,
         batch_size=batch_size,
         num_workers=workers,
         chunk_frames=chunk,
@@ -120,6 +128,7 @@ def detect_command(
         "model": str(Path(info.path).resolve()) if model_dir is not None else "shipped default",
         "model_sha256": weights_sha,
         "transform": transform,
+        "offsets": result.offsets,
         "score_threshold": score_threshold,
         "skipped_images": [p for p, _ in result.skipped],
     }
@@ -128,7 +137,8 @@ def detect_command(
         remove_work_dir(work)
     rate = result.n_frames / seconds if seconds > 0 else float("inf")
     console.print(
-        f"{result.n_frames} frames, {len(result.detections)} detections, "
+        f"{result.n_frames} frames, {len(result.detections)} detections "
+        f"({result.offsets} offsets), "
         f"{len(result.skipped)} skipped images, {seconds:.1f} s ({rate:.2f} frames/s"
         + (
             f"; {result.reused_chunks} parts reused from an interrupted run"

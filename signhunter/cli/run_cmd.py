@@ -50,6 +50,11 @@ def run_command(
     transform: str = typer.Option(
         _D.detect.transform, "--transform", help="Offset to position: spherical or geodesic."
     ),
+    offsets: str = typer.Option(
+        _D.detect.offsets,
+        "--offsets",
+        help="Offsets from the GPS subnet (network), the size prior (size), both (fused) or auto.",
+    ),
     workers: int = typer.Option(
         _D.detect.num_workers, "--workers", help="Image-decoding processes."
     ),
@@ -72,6 +77,7 @@ def run_command(
             _D.detect,
             score_threshold=score_threshold,
             transform=transform,
+            offsets=offsets,
             num_workers=workers,
             device=device,
             threads=threads,

@@ -24,8 +24,16 @@ def command_line(paths, params: dict) -> str:
     """The exact command, every option given spelled out, to record with the weights."""
     args = ["signhunter", "train", "classifier", *[str(p) for p in paths]]
     for name, value in params.items():
-        if name != "paths" and value is not None:
-            args += ["--" + name.replace("_", "-"), str(value)]
+        flag = "--" + name.replace("_", "-")
+        if name == "paths" or value is None:
+            continue
+        if isinstance(value, bool):
+            args.append(flag if value else "--no-" + name.replace("_", "-"))
+        elif isinstance(value, list):
+            for v in value:
+                args += [flag, str(v)]
+        else:
+            args += [flag, str(value)]
     return shlex.join(args)
 
 
@@ -79,6 +87,23 @@ def train_classifier_command(
         help="Also train on this many rendered catalogue faces a class (on background patches of "
         "the training frames); the class list then holds every catalogue class.",
     ),
+    background: bool = typer.Option(
+        _T.background,
+        "--background/--no-background",
+        help="Learn a 'not a sign' class that vetoes the detector's false positives.",
+    ),
+    negatives: list[Path] = typer.Option(
+        [],
+        "--negatives",
+        help="Detections of (some of) these segments by the detector in OUT (repeatable): the "
+        "ones that overlap no annotation are hard negatives of the background class (those of "
+        "held-out segments measure how many it vetoes).",
+    ),
+    distractors_per_kind: int = typer.Option(
+        _T.distractors_per_kind,
+        "--distractors-per-kind",
+        help="Rendered look-alikes (billboards, plates, ...) of each kind for the background.",
+    ),
     threads: int = typer.Option(1, "--threads", help="CPU threads for torch."),
 ) -> None:
     """Train the crop classifier on the training segments' annotated boxes (the detector's
@@ -101,6 +126,8 @@ def train_classifier_command(
         else split.get("test_fraction", _T.test_fraction),
         split_radius_m=split.get("split_radius_m", _T.split_radius_m),
         renders_per_class=renders_per_class,
+        background=background,
+        distractors_per_kind=distractors_per_kind,
         threads=threads,
     ).validate()
     cfg = ClassifierConfig(crop_px=crop_px).validate()
@@ -109,6 +136,13 @@ def train_classifier_command(
     if threads:
         torch.set_num_threads(threads)
     survey = read_survey(paths)
+    mined = None
+    if negatives:
+        import pandas as pd
+
+        from signhunter.tables import read_table
+
+        mined = pd.concat([read_table(p, "detections") for p in negatives], ignore_index=True)
     with progress(console) as bar:
         tasks = {
             "crops": bar.add_task("cropping", total=None, info=""),
@@ -131,6 +165,7 @@ def train_classifier_command(
             tc,
             on_step=advance,
             command=command_line(paths, params),
+            negatives=mined,
         )
     acc = "-" if result.accuracy is None else f"{result.accuracy:.3f}"
     console.print(
@@ -149,6 +184,22 @@ def train_classifier_command(
             else ""
         )
     )
+    if result.n_negatives:
+        n = result.n_negatives
+        console.print(
+            f"background: {n['patches']} patches, {n['look-alikes']} look-alikes, "
+            f"{n['mined']} mined false positives; held out: "
+            + (
+                f"{result.sign_retention:.3f} of the signs kept"
+                if result.sign_retention is not None
+                else "no signs"
+            )
+            + (
+                f", {result.background_rejection:.3f} of the false positives vetoed"
+                if result.background_rejection is not None
+                else ""
+            )
+        )
     known = [kv for kv in result.per_class.items() if kv[1]["known"]]
     worst = sorted(known, key=lambda kv: (kv[1]["accuracy"], -kv[1]["n"]))
     if worst:

@@ -33,7 +33,11 @@ __all__ = [
     "CropClassifier",
     "attached_classifier",
     "attach_classifier",
+    "BACKGROUND",
+    "background_index",
     "classify",
+    "classify_and_refine",
+    "refined_boxes",
     "crop_squares",
     "crops_from_image",
     "load_classifier",
@@ -45,6 +49,9 @@ FORMAT_VERSION = 1
 WEIGHTS_FILE = "classifier.safetensors"
 CONFIG_FILE = "classifier.json"
 _ATTR = "crop_classifier"  # where a detector carries its classifier (not a registered submodule)
+# The class of crops that are no sign (look-alikes, clutter): trained on hard negatives, it lets
+# the classifier veto a detector's false positive (see detect.stage and docs/detector.md).
+BACKGROUND = "not-a-sign"
 
 
 class CropClassifier(nn.Module):
@@ -75,11 +82,28 @@ class CropClassifier(nn.Module):
         self.features = nn.Sequential(*layers)
         self.dropout = nn.Dropout(config.dropout)
         self.fc = nn.Linear(c_in, len(config.classes))
+        if config.box_head:
+            # flattened, not pooled: where the sign's edges are is what a box needs
+            self.box_fc = nn.Linear(c_in * config.feature_px**2, 4)
+            nn.init.zeros_(self.box_fc.weight)
+            with torch.no_grad():  # start from "the box is the crop square's own box"
+                inner = 0.5 / (1 + 2 * config.context)
+                self.box_fc.bias.copy_(
+                    torch.tensor([0.5 - inner, 0.5 - inner, 0.5 + inner, 0.5 + inner])
+                )
 
     def forward(self, crops: torch.Tensor) -> torch.Tensor:
         """Class logits (N, len(classes))."""
+        return self.forward_all(crops)[0]
+
+    def forward_all(self, crops: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """``(class logits (N, len(classes)), boxes (N, 4) or None)``: the box head's
+        ``x1, y1, x2, y2`` as shares of the crop square (None without a box head)."""
         x = self.features((crops - 0.5) / 0.25)  # fixed centring; BN does the rest
-        return self.fc(self.dropout(x.mean(dim=(2, 3))))
+        logits = self.fc(self.dropout(x.mean(dim=(2, 3))))
+        if not self.config.box_head:
+            return logits, None
+        return logits, self.box_fc(x.flatten(1))
 
 
 def crop_squares(boxes: np.ndarray, context: float) -> np.ndarray:
@@ -132,21 +156,64 @@ def crops_from_image(image, boxes, config: ClassifierConfig) -> torch.Tensor:
     return resample(img[None], win, config.crop_px).clamp_(0.0, 1.0)
 
 
-def classify(model: CropClassifier, crops: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
-    """``(labels, probs)``: each crop's most likely class index (int64) and its softmax
-    probability (float32)."""
+def classify(
+    model: CropClassifier, crops: torch.Tensor
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(labels, probs, sign_probs)`` of each crop: the most likely *sign* class index (int64),
+    its probability given that the crop is a sign, and the probability that it is one
+    (float32). A classifier without the :data:`BACKGROUND` class says every crop is a sign
+    (``sign_probs`` 1, ``probs`` the plain softmax maximum)."""
+    return classify_and_refine(model, crops)[:3]
+
+
+def classify_and_refine(model: CropClassifier, crops: torch.Tensor):
+    """:func:`classify` plus the box head's boxes, (N, 4) float32 shares of each crop square
+    (None for a classifier without a box head; see :func:`refined_boxes`)."""
     if len(crops) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.float32)
+        empty = np.zeros(0, np.float32)
+        boxes = np.zeros((0, 4), np.float32) if model.config.box_head else None
+        return np.zeros(0, np.int64), empty, empty, boxes
     was = model.training
     model.eval()
     try:
         with torch.inference_mode():
             dev = next(model.parameters()).device
-            p = torch.softmax(model(crops.to(dev)).float(), dim=1)
-            prob, idx = p.max(dim=1)
+            logits, rel = model.forward_all(crops.to(dev))
+            p = torch.softmax(logits.float(), dim=1)
     finally:
         model.train(was)
-    return idx.cpu().numpy().astype(np.int64), prob.cpu().numpy().astype(np.float32)
+    bg = background_index(model.config.classes)
+    if bg is None:
+        sign = torch.ones(len(p))
+    else:
+        sign = (1.0 - p[:, bg]).clamp_min(1e-12)
+        p = p.clone()
+        p[:, bg] = -1.0  # never the label
+    prob, idx = p.max(dim=1)
+    prob = (prob / sign).clamp(0.0, 1.0)
+    return (
+        idx.cpu().numpy().astype(np.int64),
+        prob.cpu().numpy().astype(np.float32),
+        sign.cpu().numpy().astype(np.float32),
+        None if rel is None else rel.float().cpu().numpy(),
+    )
+
+
+def refined_boxes(boxes: np.ndarray, rel: np.ndarray, context: float) -> np.ndarray:
+    """Image-pixel boxes from the box head's shares ``rel`` of the crop squares of ``boxes``
+    (:func:`crop_squares`); a refined box never has a side under 1 px."""
+    sq = crop_squares(boxes, context)
+    side = (sq[:, 2] - sq[:, 0])[:, None]
+    out = np.concatenate([sq[:, :2], sq[:, :2]], axis=1) + np.asarray(rel, np.float64) * side
+    x1, x2 = np.minimum(out[:, 0], out[:, 2] - 1), np.maximum(out[:, 2], out[:, 0] + 1)
+    y1, y2 = np.minimum(out[:, 1], out[:, 3] - 1), np.maximum(out[:, 3], out[:, 1] + 1)
+    return np.stack([x1, y1, x2, y2], axis=1)
+
+
+def background_index(classes) -> int | None:
+    """Where :data:`BACKGROUND` sits in a class list, or None."""
+    classes = tuple(classes)
+    return classes.index(BACKGROUND) if BACKGROUND in classes else None
 
 
 def attach_classifier(detector, classifier: CropClassifier | None) -> None:

@@ -181,10 +181,18 @@ class TrainConfig:
 
 @dataclass(frozen=True)
 class DetectConfig:
-    """The ``detect`` stage: batching, decoding workers, the score cut and the transform."""
+    """The ``detect`` stage: batching, decoding workers, the score cut, the offsets' source and
+    the transform.
+
+    ``offsets``: ``network`` (the GPS subnet's, the paper's), ``size`` (the pinhole size prior
+    of ``range.json`` alone), ``fused`` (both by inverse variance, the bearing from the box
+    column; :mod:`signhunter.detect.ranging`), ``auto`` (fused when the model folder has a range
+    model, else network).
+    """
 
     score_threshold: float = 0.4
     transform: str = "spherical"
+    offsets: str = "auto"
     batch_size: int = 2
     num_workers: int = 2
     chunk_frames: int = 64  # frames per resumable part file
@@ -195,6 +203,10 @@ class DetectConfig:
         from signhunter.geo import get_transform
 
         get_transform(self.transform)
+        from signhunter.detect.ranging import OFFSET_SOURCES
+
+        if self.offsets not in OFFSET_SOURCES:
+            raise unknown_name("offset source", self.offsets, OFFSET_SOURCES)
         if not 0.0 <= self.score_threshold <= 1.0:
             raise ConfigError(f"score threshold {self.score_threshold}: expected 0 to 1")
         if self.batch_size < 1 or self.chunk_frames < 1 or self.num_workers < 0:
@@ -218,6 +230,15 @@ class ClassifierConfig:
     context: float = 0.15
     widths: tuple[int, ...] = (32, 64, 128, 128)
     dropout: float = 0.1
+    # a second head that refines the detector's box from the crop (x1, y1, x2, y2 as shares of
+    # the crop square, from the last feature map flattened): a truer box height is a truer range
+    # for the size prior (detect.ranging). False for classifiers trained before it existed.
+    box_head: bool = False
+
+    @property
+    def feature_px(self) -> int:
+        """Side of the last feature map: crop_px halved at each of the len(widths) - 1 pools."""
+        return self.crop_px // 2 ** (len(self.widths) - 1)
 
     def validate(self) -> ClassifierConfig:
         if not 8 <= self.crop_px <= 256:
@@ -226,6 +247,11 @@ class ClassifierConfig:
             raise ConfigError(f"crop context {self.context}: expected 0 to 1 (share of the box)")
         if not self.widths or min(self.widths) < 1:
             raise ConfigError("classifier widths: expected one or more positive channel counts")
+        if self.box_head and self.feature_px < 1:
+            raise ConfigError(
+                f"a box head needs a feature map: crop {self.crop_px} px halved "
+                f"{len(self.widths) - 1} times is empty"
+            )
         if self.crop_px < 2 ** (len(self.widths) - 1):
             raise ConfigError(
                 f"crop size {self.crop_px} px is too small for {len(self.widths)} blocks "
@@ -266,6 +292,17 @@ class ClassifierTrainConfig:
     # rendered catalogue faces added a class (0: real crops only); 20: test top-1 0.934 against
     # 0.731 without, on the pilot of docs/detector.md
     renders_per_class: int = 20
+    # the "not a sign" class (classifier.BACKGROUND): trained on random patches of the training
+    # frames, rendered look-alikes and, given a detections table, the detector's own false
+    # positives (hard negatives); drawn for ``background_share`` of each batch
+    background: bool = True
+    distractors_per_kind: int = 40  # rendered look-alikes (synth.distractors) a kind
+    negative_iou: float = 0.1  # a detection overlapping no annotation more than this is negative
+    max_negatives: int = 6000  # mined negatives kept (the highest-scoring)
+    negative_min_score: float = 0.2  # mined negatives the detector scored at least this
+    background_share: float = 0.25
+    refine_boxes: bool = True  # train the box head (ClassifierConfig.box_head)
+    box_weight: float = 5.0  # of its smooth-L1 loss beside the cross-entropy
     test_fraction: float = 0.2
     split_radius_m: float = 50.0
     seed: int = 0
@@ -280,6 +317,10 @@ class ClassifierTrainConfig:
             raise ConfigError("centre and size jitter: expected 0 to 0.5")
         if self.lr <= 0:
             raise ConfigError(f"learning rate {self.lr}: expected > 0")
-        if self.renders_per_class < 0:
-            raise ConfigError("renders_per_class must be >= 0")
+        if self.renders_per_class < 0 or self.distractors_per_kind < 0 or self.max_negatives < 0:
+            raise ConfigError("renders_per_class, distractors_per_kind, max_negatives: >= 0")
+        if not 0.0 <= self.negative_iou < 0.5:
+            raise ConfigError(f"negative_iou {self.negative_iou}: expected 0 <= iou < 0.5")
+        if not 0.0 < self.background_share < 1.0:
+            raise ConfigError(f"background_share {self.background_share}: expected 0 < s < 1")
         return self

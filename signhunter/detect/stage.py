@@ -15,13 +15,17 @@ An image that fails to decode is skipped, counted and named; the others are stil
 Two stages: a class-agnostic detector that carries a crop classifier
 (:func:`signhunter.detect.classifier.attached_classifier`, loaded with its folder by
 ``weights.load_model``) gets each frame's boxes cropped from the decoded image and classified in
-one batch: ``label`` is the classifier's class, ``score = det_score * class_score`` (the
-detector's "a sign is here" times the classifier's "and it is this class"), so a ranking by
-``score`` (mAP, the condenser's weights) puts a confidently found but doubtfully named sign below
-one that is both; the two factors are kept as the extra columns ``det_score`` and
-``class_score``. ``score_threshold`` cuts ``det_score`` (whether a sign is there at all), so a
-found sign of an uncertain class is kept, with its lower product. Without a classifier nothing
-changes.
+one batch. ``det_score`` is the detector's "a sign is here"; ``sign_score`` the classifier's
+agreement that the crop is a sign at all (1 - p(``classifier.BACKGROUND``); 1 for a classifier
+without that class); ``label`` the most likely sign class and ``class_score`` its probability
+given a sign. ``score = det_score * sign_score * class_score``, so a ranking by ``score`` (mAP,
+the condenser's weights) puts a confidently found but doubtfully named sign below one that is
+both. ``score_threshold`` cuts ``det_score * sign_score`` (whether a sign is there at all: the
+classifier may veto a look-alike the detector fell for), so a found sign of an uncertain class
+is kept, with its lower product. Without a classifier nothing changes.
+
+Offsets: the GPS subnet's, or fused with the size prior of ``range.json`` that the model folder
+may carry (``DetectConfig.offsets``, :mod:`signhunter.detect.ranging`).
 """
 
 from __future__ import annotations
@@ -30,19 +34,21 @@ import hashlib
 import json
 import shutil
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from signhunter import tables
+from signhunter.detect import ranging
 from signhunter.detect.config import DetectConfig
 from signhunter.errors import InputError
 
 MANIFEST = "manifest.json"
+PARTS_VERSION = 2  # the part files' columns (2: sign_score, offsets from the range model)
 _PART_COLUMNS = [c for c in tables.DETECTIONS.names if c not in ("detection_id", "lat", "lon")]
-CLASSIFIER_COLUMNS = ["det_score", "class_score"]  # extra columns of a two-stage model
+CLASSIFIER_COLUMNS = ["det_score", "class_score", "sign_score"]  # extra columns, two-stage
 
 
 @dataclass
@@ -53,6 +59,7 @@ class DetectResult:
     n_frames: int
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (image path, reason)
     reused_chunks: int = 0
+    offsets: str = "network"  # where the offsets came from: network, size or fused (ranging)
 
 
 class FrameImages:
@@ -90,8 +97,13 @@ def _identity(items):
 def run_key(frames: pd.DataFrame, model_id: str, config: DetectConfig, classes) -> str:
     """What a work folder's parts depend on: the frames (in order), the model, the settings."""
     h = hashlib.sha256()
+    h.update(f"parts {PARTS_VERSION}".encode())  # parts of another signhunter are not reused
     h.update(model_id.encode())
-    h.update(json.dumps([config.score_threshold, config.chunk_frames, list(classes)]).encode())
+    h.update(
+        json.dumps(
+            [config.score_threshold, config.chunk_frames, list(classes), config.offsets]
+        ).encode()
+    )
     for row in frames[
         ["segment", "image", "frame", "camera_lat", "camera_lon", "camera_heading"]
     ].itertuples(index=False):
@@ -138,45 +150,69 @@ def _save_part(work_dir: Path, chunk: int, df: pd.DataFrame, skipped) -> None:
 
 def _relabel(images, outputs, classifier) -> list[dict]:
     """Each image's boxes cropped and classified in one batch: ``labels`` become the
-    classifier's, ``scores`` det x class probability, both factors kept."""
+    classifier's, ``scores`` det x sign x class probability, the factors kept."""
     import torch
 
-    from signhunter.detect.classifier import classify, crops_from_image
+    from signhunter.detect.classifier import classify_and_refine, crops_from_image, refined_boxes
 
     relabelled = []
     for img, out in zip(images, outputs, strict=True):
         boxes = out["boxes"].detach().cpu().numpy()
-        idx, prob = classify(classifier, crops_from_image(img, boxes, classifier.config))
+        crops = crops_from_image(img, boxes, classifier.config)
+        idx, prob, sign, rel = classify_and_refine(classifier, crops)
         det = out["scores"].detach().cpu().float()
-        cls = torch.from_numpy(prob)
+        cls, sgn = torch.from_numpy(prob), torch.from_numpy(sign)
+        if rel is not None:  # the box head's box, inside the frame
+            h, w = img.shape[-2:]
+            new = refined_boxes(boxes, rel, classifier.config.context)
+            new[:, [0, 2]] = new[:, [0, 2]].clip(0, w)
+            new[:, [1, 3]] = new[:, [1, 3]].clip(0, h)
+            out = dict(out, boxes=torch.from_numpy(new.astype(np.float32)))
         relabelled.append(
             dict(
                 out,
                 labels=torch.from_numpy(idx),
-                scores=det * cls,
+                scores=det * sgn * cls,
                 det_scores=det,
                 class_scores=cls,
+                sign_scores=sgn,
+                keep_scores=det * sgn,
             )
         )
     return relabelled
 
 
 def _rows(
-    frame_rows: pd.DataFrame, outputs, classes, threshold: float, two_stage: bool = False
+    frame_rows: pd.DataFrame,
+    outputs,
+    classes,
+    threshold: float,
+    two_stage: bool = False,
+    offsets_of: Callable | None = None,
 ) -> pd.DataFrame:
+    """One frame's kept detections as part rows; ``offsets_of(boxes, labels, width, height,
+    forward, left)`` replaces the network's offsets (the range model's, see ranging)."""
     parts = []
     for (_, row), out in zip(frame_rows.iterrows(), outputs, strict=False):
         scores = out["scores"].detach().cpu().numpy()
-        # the threshold cuts the detector's own score (two-stage: det_score, see the docstring)
-        keep = out.get("det_scores", out["scores"]).detach().cpu().numpy() >= threshold
+        # the threshold cuts "a sign is here" (two-stage: det_score x sign_score, see the
+        # module docstring), not the class's certainty
+        keep = out.get("keep_scores", out["scores"]).detach().cpu().numpy() >= threshold
         order = np.argsort(-scores[keep], kind="stable")
         boxes = out["boxes"].detach().cpu().numpy()[keep][order]
         labels = out["labels"].detach().cpu().numpy()[keep][order]
         offsets = out["offsets"].detach().cpu().numpy()[keep][order]
         n = len(order)
+        names = np.asarray([classes[int(k)] for k in labels], dtype=object)
+        if offsets_of is not None and n:
+            fwd, left = offsets_of(
+                boxes, names, row["width"], row["height"], offsets[:, 0], offsets[:, 1]
+            )
+            offsets = np.stack([fwd, left], axis=1)
         extra = {}
         if two_stage:
-            for col, key in zip(CLASSIFIER_COLUMNS, ("det_scores", "class_scores"), strict=True):
+            keys = ("det_scores", "class_scores", "sign_scores")
+            for col, key in zip(CLASSIFIER_COLUMNS, keys, strict=True):
                 extra[col] = out[key].detach().cpu().numpy()[keep][order].astype(np.float32)
         parts.append(
             pd.DataFrame(
@@ -191,7 +227,7 @@ def _rows(
                     "y1": boxes[:, 1].astype(np.float32),
                     "x2": boxes[:, 2].astype(np.float32),
                     "y2": boxes[:, 3].astype(np.float32),
-                    "label": np.asarray([classes[int(k)] for k in labels], dtype=object),
+                    "label": names,
                     "score": scores[keep][order].astype(np.float32),
                     "forward_m": offsets[:, 0].astype(np.float32),
                     "left_m": offsets[:, 1].astype(np.float32),
@@ -255,6 +291,17 @@ def detect(
     config = config.validate()
     classifier = attached_classifier(model)
     two_stage = classifier is not None
+    range_model = ranging.attached_range_model(model)
+    source = ranging.resolve_source(config.offsets, range_model)
+    config = replace(config, offsets=source)  # the run key names the source actually used
+    offsets_of = None
+    if source != "network":
+
+        def offsets_of(boxes, labels, width, height, forward, left):
+            return ranging.apply_offsets(
+                source, range_model, boxes, labels, width, height, forward, left
+            )
+
     # the label strings come from the classifier of a two-stage model (also in the run key)
     classes = tuple(classifier.config.classes if two_stage else model.config.classes)
     frames = frames.reset_index(drop=True)
@@ -317,7 +364,14 @@ def detect(
                             outputs = _relabel([img for _, img in good], outputs, classifier)
                     rows = frames.iloc[[i for i, _ in good]]
                     cur_parts.append(
-                        _rows(rows, outputs, classes, config.score_threshold, two_stage)
+                        _rows(
+                            rows,
+                            outputs,
+                            classes,
+                            config.score_threshold,
+                            two_stage,
+                            offsets_of,
+                        )
                     )
                 if batch[-1][0] == chunks[c][-1]:  # the chunk's last batch
                     part = (
@@ -337,7 +391,7 @@ def detect(
     ordered = [results[c][0] for c in range(len(chunks)) if len(results[c][0])]
     parts = pd.concat(ordered, ignore_index=True) if ordered else pd.DataFrame()
     skipped = [s for c in range(len(chunks)) for s in results[c][1]]
-    return DetectResult(finish(parts, config.transform, two_stage), n, skipped, reused)
+    return DetectResult(finish(parts, config.transform, two_stage), n, skipped, reused, source)
 
 
 def remove_work_dir(work_dir: Path) -> None:

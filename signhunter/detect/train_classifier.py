@@ -65,6 +65,9 @@ class ClassifierTrainResult:
     dropped_annotations: int
     seconds: float
     n_rendered: int = 0  # rendered catalogue faces trained on besides
+    sign_retention: float | None = None  # held-out sign crops still called a sign
+    background_rejection: float | None = None  # held-out mined false positives called background
+    n_negatives: dict = dataclasses.field(default_factory=dict)  # background crops by source
 
 
 @dataclass
@@ -208,9 +211,110 @@ def render_canvases(
     return CropSet(np.stack(pixels), np.asarray(labels, np.int64), names, np.asarray(whs, float))
 
 
+def negative_boxes(
+    detections: pd.DataFrame,
+    annotations: pd.DataFrame,
+    iou_max: float,
+    limit: int,
+    min_score: float = 0.0,
+) -> pd.DataFrame:
+    """The detector's false positives as pseudo-annotations of class ``BACKGROUND``: the
+    detections (of annotated frames) scoring at least ``min_score`` (the detector's own score,
+    ``det_score`` of a two-stage table) that overlap no annotation of their frame by more than
+    ``iou_max``, the ``limit`` highest-scoring. Columns ``segment, image, x1, y1, x2, y2,
+    label, score``."""
+    from signhunter.detect.classifier import BACKGROUND
+    from signhunter.detect.evaluation import _iou
+
+    cols = ["segment", "image", "x1", "y1", "x2", "y2"]
+    own = "det_score" if "det_score" in detections.columns else "score"
+    detections = detections[detections[own] >= min_score].assign(score=detections[own])
+    annotated = annotations.groupby(["segment", "image"], sort=False)
+    groups = {k: g[cols[2:]].to_numpy(np.float64) for k, g in annotated}
+    keep = []
+    for key, dg in detections.groupby(["segment", "image"], sort=False):
+        truth = groups.get(key)
+        if truth is None:
+            continue  # an unannotated frame: nothing says its detections are wrong
+        box = dg[cols[2:]].to_numpy(np.float64)
+        ok = (box[:, 2] > box[:, 0]) & (box[:, 3] > box[:, 1])
+        worst = _iou(box, truth).max(axis=1) if len(truth) else np.zeros(len(dg))
+        keep.append(dg[ok & (worst <= iou_max)])
+    if not keep:
+        return pd.DataFrame(columns=[*cols, "label", "score"])
+    neg = pd.concat(keep, ignore_index=True)
+    neg = neg.sort_values("score", ascending=False, kind="stable").head(limit)
+    return neg[cols + ["score"]].assign(label=BACKGROUND).reset_index(drop=True)
+
+
+def render_negatives(
+    backgrounds: np.ndarray,
+    per_kind: int,
+    label: int,
+    cfg: ClassifierConfig,
+    rng: np.random.Generator,
+) -> CropSet:
+    """Training canvases of class ``label`` (the background): every random background patch
+    as it is, and ``per_kind`` look-alikes of each ``synth.distractors`` kind (billboards,
+    licence plates, business signs, ...) drawn 10-64 px tall and pasted like the rendered faces
+    of :func:`render_canvases` -- the things a sign detector is fooled by."""
+    import cv2
+
+    from signhunter.detect.classifier import BACKGROUND
+    from signhunter.synth.distractors import DISTRACTORS, render_distractor
+
+    p = backgrounds.shape[-1]
+    box_px = p / CANVAS / (1 + 2 * cfg.context)
+    pixels = [b for b in backgrounds]
+    whs = [(box_px, box_px)] * len(backgrounds)
+    for kind in DISTRACTORS:
+        for _ in range(per_kind):
+            face, _, _ = render_distractor(kind, int(rng.integers(10, 65)), rng)
+            fh, fw = face.shape[:2]
+            scale = box_px * rng.uniform(0.8, 1.1) / max(fh, fw)
+            tw, th = max(1, round(fw * scale)), max(1, round(fh * scale))
+            small = cv2.resize(face, (tw, th), interpolation=cv2.INTER_AREA)
+            canvas = backgrounds[int(rng.integers(len(backgrounds)))].transpose(1, 2, 0).copy()
+            x0, y0 = (p - tw) // 2, (p - th) // 2
+            xs, ys = slice(max(0, x0), min(p, x0 + tw)), slice(max(0, y0), min(p, y0 + th))
+            part = small[ys.start - y0 : ys.stop - y0, xs.start - x0 : xs.stop - x0]
+            a = part[..., 3:].astype(np.float32) / 255.0
+            rgb = part[..., :3].astype(np.float32) * rng.uniform(0.6, 1.1)
+            region = canvas[ys, xs].astype(np.float32)
+            canvas[ys, xs] = np.clip(a * rgb + (1 - a) * region, 0, 255).astype(np.uint8)
+            pixels.append(canvas.transpose(2, 0, 1))
+            whs.append((tw, th))
+    n = len(pixels)
+    return CropSet(
+        np.stack(pixels) if n else np.zeros((0, 3, p, p), np.uint8),
+        np.full(n, label, np.int64),
+        [BACKGROUND] * n,
+        np.asarray(whs, float).reshape(-1, 2),
+    )
+
+
+def _join(a: CropSet, b: CropSet) -> CropSet:
+    return CropSet(
+        np.concatenate([a.pixels, b.pixels]),
+        np.concatenate([a.labels, b.labels]),
+        a.names + b.names,
+        np.concatenate([a.box_wh, b.box_wh]),
+    )
+
+
+def box_targets(windows: np.ndarray, box_wh: np.ndarray, p: int) -> np.ndarray:
+    """The box head's targets: each canvas's box (centred in its P x P canvas, ``box_wh``) as
+    ``x1, y1, x2, y2`` shares of its crop window (``windows`` (B, 4) in canvas pixels)."""
+    side = (windows[:, 2] - windows[:, 0])[:, None]
+    half = np.asarray(box_wh, np.float64) / 2
+    box = np.concatenate([p / 2 - half, p / 2 + half], axis=1)
+    return (box - np.concatenate([windows[:, :2], windows[:, :2]], axis=1)) / side
+
+
 def augment(canvases, box_wh, rng: np.random.Generator, cfg: ClassifierConfig, tc):
-    """(B, 3, S, S) float training crops from canvases (B, 3, P, P) uint8: jittered crop square
-    (the detector's box noise), then brightness / contrast, blur, JPEG and noise."""
+    """``(crops, windows)``: (B, 3, S, S) float training crops from canvases (B, 3, P, P)
+    uint8 -- jittered crop square (the detector's box noise), then brightness / contrast, blur,
+    JPEG and noise -- and each crop's window (B, 4) in canvas pixels (:func:`box_targets`)."""
     import cv2
     import torch
 
@@ -244,9 +348,8 @@ def augment(canvases, box_wh, rng: np.random.Generator, cfg: ClassifierConfig, t
                 out[i] = cv2.imdecode(enc, cv2.IMREAD_UNCHANGED).reshape(out[i].shape)
     x = torch.from_numpy(out).permute(0, 3, 1, 2).float().div_(255.0)
     noise = torch.from_numpy(rng.normal(0, 1, x.shape).astype(np.float32))
-    return (
-        x + noise * torch.from_numpy(rng.uniform(0, 0.03, b)).float()[:, None, None, None]
-    ).clamp_(0, 1)
+    x = x + noise * torch.from_numpy(rng.uniform(0, 0.03, b)).float()[:, None, None, None]
+    return x.clamp_(0, 1), win[:, 1:]
 
 
 def centre_crops(canvases: np.ndarray, cfg: ClassifierConfig):
@@ -269,11 +372,16 @@ def balanced_weights(labels: np.ndarray, power: float) -> np.ndarray:
     return w / w.sum()
 
 
-def _predict(model, crops, batch: int = 512) -> np.ndarray:
+def _predict(model, crops, batch: int = 512, sign: bool = False):
+    """Predicted class indices (never the background) of ``crops``; ``sign``: also each
+    crop's probability of being a sign."""
     from signhunter.detect.classifier import classify
 
-    out = [classify(model, crops[i : i + batch])[0] for i in range(0, len(crops), batch)]
-    return np.concatenate(out) if out else np.zeros(0, np.int64)
+    out = [classify(model, crops[i : i + batch]) for i in range(0, len(crops), batch)]
+    idx = np.concatenate([o[0] for o in out]) if out else np.zeros(0, np.int64)
+    if not sign:
+        return idx
+    return idx, (np.concatenate([o[2] for o in out]) if out else np.zeros(0, np.float32))
 
 
 def per_class_accuracy(names: list[str], truth: np.ndarray, pred: np.ndarray) -> dict:
@@ -298,15 +406,20 @@ def train_classifier(
     train_cfg: ClassifierTrainConfig = ClassifierTrainConfig(),
     on_step: OnStep | None = None,
     command: str = "",
+    negatives: pd.DataFrame | None = None,
 ) -> ClassifierTrainResult:
     """Train on the training segments' annotation crops, score top-1 on the held-out segments'
     and write ``classifier.safetensors`` + ``classifier.json`` into ``out_dir``.
 
-    ``cfg.classes`` empty: the training annotations' sorted labels.
+    ``cfg.classes`` empty: the training annotations' sorted labels (and, with
+    ``train_cfg.background``, :data:`~signhunter.detect.classifier.BACKGROUND` last).
+    ``negatives``: a detections table of (some of) these segments by the detector this
+    classifier serves; its false positives (:func:`negative_boxes`) are background crops, those
+    of the held-out segments score the background's rejection rate.
     """
     import torch
 
-    from signhunter.detect.classifier import CropClassifier, save_classifier
+    from signhunter.detect.classifier import BACKGROUND, CropClassifier, save_classifier
     from signhunter.detect.train import split_segments
 
     tc = train_cfg.validate()
@@ -327,9 +440,11 @@ def train_classifier(
             from signhunter.synth.catalogue import class_codes
 
             labels |= set(class_codes())
-        classes = tuple(sorted(labels))
+        classes = tuple(sorted(labels - {BACKGROUND}))
     if not classes or len(train_ann) == 0:
         raise InputError("the training segments hold no annotated sign")
+    if tc.background and BACKGROUND not in classes:
+        classes = (*classes, BACKGROUND)
     cfg = dataclasses.replace(cfg, classes=classes).validate()
     n_frames = train_ann.groupby(["segment", "image"]).ngroups
     n_frames += test_ann.groupby(["segment", "image"]).ngroups if len(test_ann) else 0
@@ -348,7 +463,9 @@ def train_classifier(
         cfg,
         True,
         frame_done,
-        np.random.default_rng((tc.seed, 1_000_003)) if tc.renders_per_class else None,
+        np.random.default_rng((tc.seed, 1_000_003))
+        if tc.renders_per_class or tc.background
+        else None,
     )
     known = train_set.labels >= 0
     if not known.all():  # only with an explicit class list: labels outside it are dropped
@@ -362,16 +479,37 @@ def train_classifier(
     if len(train_set.labels) == 0:
         raise InputError("no training crop could be read (every annotated frame unreadable)")
     n_real, n_rendered = len(train_set.labels), 0
-    if tc.renders_per_class and train_set.backgrounds is not None:
+    backgrounds = train_set.backgrounds
+    if tc.renders_per_class and backgrounds is not None:
         rng = np.random.default_rng((tc.seed, 1_000_004))
-        r = render_canvases(classes, train_set.backgrounds, tc.renders_per_class, cfg, rng)
+        r = render_canvases(classes, backgrounds, tc.renders_per_class, cfg, rng)
         n_rendered = len(r.labels)
-        train_set = CropSet(
-            np.concatenate([train_set.pixels, r.pixels]),
-            np.concatenate([train_set.labels, r.labels]),
-            train_set.names + r.names,
-            np.concatenate([train_set.box_wh, r.box_wh]),
-        )
+        train_set = _join(train_set, r)
+    n_negatives = {"patches": 0, "look-alikes": 0, "mined": 0}
+    test_neg = None
+    if tc.background:
+        bg = classes.index(BACKGROUND)
+        if backgrounds is not None:
+            rng = np.random.default_rng((tc.seed, 1_000_005))
+            r = render_negatives(backgrounds, tc.distractors_per_kind, bg, cfg, rng)
+            n_negatives["patches"] = len(backgrounds)
+            n_negatives["look-alikes"] = len(r.labels) - len(backgrounds)
+            train_set = _join(train_set, r)
+        if negatives is not None and len(negatives):
+            mined = negative_boxes(
+                negatives, ann, tc.negative_iou, len(negatives), tc.negative_min_score
+            )
+            # the cap is on the training crops (memory); the held-out ones all score
+            m_train = mined[mined["segment"].isin(train_segs)].head(tc.max_negatives)
+            m_test = mined[mined["segment"].isin(test_segs)]
+            if len(m_train):
+                r, skipped_n = collect_crops(frames, m_train, roots, cfg, True)
+                skipped += skipped_n
+                n_negatives["mined"] = len(r.labels)
+                train_set = _join(train_set, r)
+            if len(m_test):
+                test_neg, skipped_n = collect_crops(frames, m_test, roots, cfg, False)
+                skipped += skipped_n
     test_set, skipped_t = (
         collect_crops(frames, test_ann, roots, cfg, False, frame_done)
         if len(test_ann)
@@ -380,6 +518,8 @@ def train_classifier(
     skipped += skipped_t
 
     torch.manual_seed(tc.seed)
+    cfg = dataclasses.replace(cfg, box_head=tc.refine_boxes).validate()
+    has_box = train_set.labels != (classes.index(BACKGROUND) if BACKGROUND in classes else -2)
     model = CropClassifier(cfg)
     opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     loss_fn = torch.nn.CrossEntropyLoss(label_smoothing=tc.label_smoothing)
@@ -387,6 +527,14 @@ def train_classifier(
     per_epoch = max(1, math.ceil(n / tc.batch_size))
     total = per_epoch * tc.epochs
     p = balanced_weights(train_set.labels, tc.balance_power)
+    if tc.background:  # the background, however many crops it has, is this share of a batch
+        is_bg = train_set.labels == classes.index(BACKGROUND)
+        if is_bg.any() and (~is_bg).any():
+            p = np.where(
+                is_bg,
+                p * tc.background_share / p[is_bg].sum(),
+                p * (1 - tc.background_share) / p[~is_bg].sum(),
+            )
     step, ema = 0, None
     model.train()
     for epoch in range(tc.epochs):
@@ -394,7 +542,7 @@ def train_classifier(
         order = rng.choice(n, size=n, replace=True, p=p)
         for b in range(per_epoch):
             idx = order[b * tc.batch_size : (b + 1) * tc.batch_size]
-            x = augment(train_set.pixels[idx], train_set.box_wh[idx], rng, cfg, tc)
+            x, win = augment(train_set.pixels[idx], train_set.box_wh[idx], rng, cfg, tc)
             y = torch.from_numpy(train_set.labels[idx])
             # linear warm-up over the first epoch, then cosine to 5 %
             t = step / max(1, total - per_epoch)
@@ -405,7 +553,15 @@ def train_classifier(
             )
             for g in opt.param_groups:
                 g["lr"] = lr
-            loss = loss_fn(model(x), y)
+            logits, rel = model.forward_all(x)
+            loss = loss_fn(logits, y)
+            if rel is not None and has_box[idx].any():  # no box to refine in a background crop
+                target = box_targets(win, train_set.box_wh[idx], train_set.pixels.shape[-1])
+                m = torch.from_numpy(has_box[idx])
+                t = torch.from_numpy(target.astype(np.float32))[m]
+                loss = loss + tc.box_weight * torch.nn.functional.smooth_l1_loss(
+                    rel[m], t, beta=0.02
+                )
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -424,9 +580,16 @@ def train_classifier(
     )
     train_acc = float(np.mean(train_pred == train_set.labels[:n_real]))
     accuracy, known_acc, per_class, n_test, unseen = None, None, {}, 0, 0
+    retention, rejection = None, None
+    if test_neg is not None and len(test_neg.labels):
+        _, sign_p = _predict(
+            model, torch.from_numpy(test_neg.pixels).float().div_(255.0), sign=True
+        )
+        rejection = float(np.mean(sign_p < 0.5))
     if test_set is not None and len(test_set.labels):
         crops = torch.from_numpy(test_set.pixels).float().div_(255.0)
-        pred = _predict(model, crops)
+        pred, sign_p = _predict(model, crops, sign=True)
+        retention = float(np.mean(sign_p >= 0.5))
         truth = test_set.labels
         n_test, unseen = len(truth), int((truth < 0).sum())
         accuracy = float(np.mean((truth >= 0) & (pred == truth)))
@@ -444,6 +607,12 @@ def train_classifier(
         "n_test_unseen_class": unseen,
         "per_class": per_class,
         "final_loss": ema,
+        # background class: share of held-out sign crops still called a sign, and of held-out
+        # mined false positives called background (both at p(sign) 0.5)
+        "sign_retention": retention,
+        "background_rejection": rejection,
+        "n_test_negatives": 0 if test_neg is None else int(len(test_neg.labels)),
+        "n_train_negatives": n_negatives,
     }
     provenance = {
         "command": command,
@@ -474,4 +643,7 @@ def train_classifier(
         dropped,
         seconds,
         n_rendered,
+        retention,
+        rejection,
+        n_negatives,
     )

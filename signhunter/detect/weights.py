@@ -8,7 +8,9 @@ figures it reached). :func:`load_model` checks the folder, the files and the ver
 A folder whose detector is class-agnostic (``config.AGNOSTIC``) also holds the crop classifier
 that names each box's class (``classifier.safetensors`` + ``classifier.json``,
 :mod:`signhunter.detect.classifier`); :func:`load_model` loads it and the detector carries it
-(``classifier.attached_classifier(model)``, ``info.classifier``). :func:`model_fingerprint` is
+(``classifier.attached_classifier(model)``, ``info.classifier``). A folder may also hold the size
+prior of the offsets (``range.json``, :mod:`signhunter.detect.ranging`), carried the same way
+(``ranging.attached_range_model(model)``, ``info.range_model``). :func:`model_fingerprint` is
 the one hash of everything in a folder that decides the detections (the run key, the tables'
 ``model_sha256``).
 """
@@ -41,6 +43,7 @@ class ModelInfo:
     provenance: dict = field(default_factory=dict)
     signhunter_version: str = ""
     classifier: object | None = None  # classifier.ClassifierInfo of an agnostic detector's folder
+    range_model: object | None = None  # ranging.RangeModel when the folder holds range.json
 
 
 def default_model_dir() -> Path:
@@ -149,17 +152,24 @@ def _sha256(path: Path) -> str:
 
 def model_fingerprint(model_dir: str | Path | None = None) -> str:
     """The model's identity for run keys and table metadata: the sha256 of ``model.safetensors``
-    alone for a detector that names its own classes (as before the classifier existed); for a
-    class-agnostic detector the sha256 of that hash and the hashes of ``classifier.safetensors``
-    and ``classifier.json`` (its crop size and context change the labels too)."""
+    alone for a detector that names its own classes and has no ``range.json``; otherwise the
+    sha256 of that hash and the hashes of ``classifier.safetensors`` and ``classifier.json`` (a
+    class-agnostic detector's: its crop size and context change the labels too) and of
+    ``range.json`` (it changes the offsets)."""
     from signhunter.detect import classifier as clf
+    from signhunter.detect.ranging import RANGE_FILE
 
     path = Path(model_dir) if model_dir is not None else default_model_dir()
     weights = _sha256(path / WEIGHTS_FILE)
-    if tuple(read_info(path).config.classes) != AGNOSTIC:
+    names = []
+    if tuple(read_info(path).config.classes) == AGNOSTIC:
+        names += [clf.WEIGHTS_FILE, clf.CONFIG_FILE]
+    if (path / RANGE_FILE).is_file():
+        names.append(RANGE_FILE)
+    if not names:
         return weights
     h = hashlib.sha256(weights.encode())
-    for name in (clf.WEIGHTS_FILE, clf.CONFIG_FILE):
+    for name in names:
         f = path / name
         h.update(f"{name}:{_sha256(f) if f.is_file() else 'missing'}".encode())
     return h.hexdigest()
@@ -229,4 +239,12 @@ def load_model(
         classifier, cinfo = clf.load_classifier(path, device=device)
         clf.attach_classifier(model, classifier)
         info = replace(info, classifier=cinfo)
+    from signhunter.detect import ranging
+
+    if (path / ranging.RANGE_FILE).is_file():
+        from dataclasses import replace
+
+        rm = ranging.read_range_model(path)
+        ranging.attach_range_model(model, rm)
+        info = replace(info, range_model=rm)
     return model.to(torch.device(device)), info

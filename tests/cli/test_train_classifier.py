@@ -62,7 +62,8 @@ def test_train_classifier_then_detect_two_stage(world_and_detector, tmp_path):
     assert doc["provenance"]["test_segments"] == detector["provenance"]["test_segments"]
     assert doc["provenance"]["command"].startswith(f"signhunter train classifier {root}")
     assert "--crop-px 16" in doc["provenance"]["command"]
-    assert doc["provenance"]["metrics"]["n_rendered_crops"] == 2 * len(doc["config"]["classes"])
+    signs = [c for c in doc["config"]["classes"] if c != "not-a-sign"]  # and the background
+    assert doc["provenance"]["metrics"]["n_rendered_crops"] == 2 * len(signs)
     out = tmp_path / "d.parquet"
     result = runner.invoke(
         build_app(),

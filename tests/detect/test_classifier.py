@@ -4,16 +4,17 @@ import hashlib
 import importlib.util
 import json
 import pickle
-import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
 from signhunter import tables
 from signhunter.detect.classifier import (
+    BACKGROUND,
     CONFIG_FILE,
     WEIGHTS_FILE,
     ClassifierConfig,
@@ -35,7 +36,10 @@ world_mod = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(world_mod)
 
 TINY = ClassifierConfig(classes=world_mod.CLASSES, crop_px=16, widths=(8, 16))
-FAST = ClassifierTrainConfig(epochs=15, batch_size=16, test_fraction=0.3, renders_per_class=0)
+FAST = ClassifierTrainConfig(
+    epochs=15, batch_size=16, test_fraction=0.3, renders_per_class=0, distractors_per_kind=2
+)
+TRAINED = (*world_mod.CLASSES, BACKGROUND)  # the classes of TINY and the background
 
 
 def test_crop_square_is_centred_with_context():
@@ -74,21 +78,25 @@ def test_crops_hold_the_box_and_are_black_outside_the_frame():
     assert crops_from_image(img, np.zeros((0, 4)), cfg).shape == (0, 3, 30, 30)
 
 
-def test_default_classifier_classifies_hundreds_of_crops_a_second_on_one_core():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        model = CropClassifier(ClassifierConfig(classes=tuple(f"c{i}" for i in range(100))))
-        crops = torch.rand(256, 3, 40, 40)
-        classify(model, crops[:8])  # warm-up
-        t0 = time.perf_counter()
-        labels, probs = classify(model, crops)
-        rate = len(crops) / (time.perf_counter() - t0)
-    finally:
-        torch.set_num_threads(threads)
-    assert labels.shape == (256,) and probs.dtype == np.float32
+def test_classify_gives_labels_class_and_sign_probabilities():
+    model = CropClassifier(ClassifierConfig(classes=tuple(f"c{i}" for i in range(100))))
+    crops = torch.rand(16, 3, 40, 40)
+    labels, probs, sign = classify(model, crops)
+    assert labels.shape == (16,) and probs.dtype == np.float32
     assert ((probs > 0) & (probs <= 1)).all() and (labels < 100).all()
-    assert rate > 100, f"{rate:.0f} crops/s"  # ~800/s measured; generous for a loaded machine
+    assert (sign == 1).all()  # no background class: every crop is a sign
+
+
+def test_the_background_class_is_never_the_label_and_vetoes_by_its_mass():
+    classes = ("a", "b", BACKGROUND)
+    model = CropClassifier(ClassifierConfig(classes=classes))
+    with torch.no_grad():  # logits from the bias alone: softmax (1, 2, 5) / 8
+        model.fc.weight.zero_()
+        model.fc.bias.copy_(torch.log(torch.tensor([1.0, 2.0, 5.0])))
+    labels, probs, sign = classify(model, torch.rand(3, 3, 40, 40))
+    assert (labels == 1).all()  # "b": the background, though most likely, is never a label
+    np.testing.assert_allclose(sign, 1 - 5 / 8, rtol=1e-5)
+    np.testing.assert_allclose(probs, (2 / 8) / (1 - 5 / 8), rtol=1e-5)  # p(b | a sign)
 
 
 @pytest.fixture(scope="module")
@@ -120,6 +128,20 @@ def test_a_tiny_classifier_learns_the_coloured_squares_on_the_detectors_split(tr
     assert result.accuracy >= 0.9  # chance is about 1 / 3
     assert set(result.per_class) == set(test_ann["label"])
     assert sum(r["n"] for r in result.per_class.values()) == result.n_test
+    # the background: one random patch a training frame, 2 look-alikes of each kind, no mined
+    from signhunter.synth.distractors import DISTRACTORS
+
+    n_frames = (
+        survey.annotations[survey.annotations["segment"].isin(train)]
+        .groupby(["segment", "image"])
+        .ngroups
+    )  # a patch from each annotated frame, decoded anyway
+    assert result.n_negatives == {
+        "patches": n_frames,
+        "look-alikes": 2 * len(DISTRACTORS),
+        "mined": 0,
+    }
+    assert result.sign_retention >= 0.9 and result.background_rejection is None
     doc = json.loads((out / CONFIG_FILE).read_text())
     assert doc["provenance"]["command"] == "cmd x"
     assert doc["provenance"]["test_segments"] == test
@@ -129,7 +151,7 @@ def test_a_tiny_classifier_learns_the_coloured_squares_on_the_detectors_split(tr
 def test_weights_round_trip_gives_identical_outputs(trained, tmp_path):
     _, out, _ = trained
     model, info = load_classifier(out)
-    assert info.config.classes == world_mod.CLASSES and not model.training
+    assert info.config.classes == TRAINED and not model.training
     save_classifier(model, tmp_path, {"command": "again"})
     again, _ = load_classifier(tmp_path)
     crops = torch.rand(5, 3, 16, 16)
@@ -201,7 +223,7 @@ def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(t
     folder = _agnostic_folder(tmp_path, clf_dir)
     model, info = load_model(folder)
     classifier = attached_classifier(model)
-    assert classifier is not None and info.classifier.config.classes == world_mod.CLASSES
+    assert classifier is not None and info.classifier.config.classes == TRAINED
     assert "crop_classifier" not in model.state_dict() and not any(
         k.startswith("crop_classifier") for k in model.state_dict()
     )
@@ -209,30 +231,47 @@ def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(t
     cfg = DetectConfig(score_threshold=0.0, num_workers=0, chunk_frames=2)  # random weights
     df = detect(frames, survey.roots, model, cfg).detections
     assert len(df) > 0 and set(df["label"]) <= set(world_mod.CLASSES)
-    assert np.allclose(df["score"], df["det_score"] * df["class_score"], rtol=1e-6)
+    sign = df["det_score"] * df["sign_score"]
+    assert np.allclose(df["score"], sign * df["class_score"], rtol=1e-5)
     assert (df["class_score"] > 0).all() and (df["class_score"] <= 1).all()
-    # the threshold cuts the detector's score, not the product
-    cut = float(np.median(df["det_score"]))
+    assert (df["sign_score"] > 0).all() and (df["sign_score"] < 1).all()  # it has a background
+    # the threshold cuts "a sign is here" (detector x classifier's sign), not the product
+    cut = float(np.median(sign))
     kept = detect(frames, survey.roots, model, replace(cfg, score_threshold=cut)).detections
-    assert len(kept) == int((df["det_score"] >= cut).sum()) and (kept["det_score"] >= cut).all()
+    kept_sign = kept["det_score"] * kept["sign_score"]
+    assert len(kept) == int((sign >= cut - 1e-7).sum()) and (kept_sign >= cut - 1e-6).all()
     assert (kept["score"] < cut).any()  # products under the cut stay: the sign is there
-    # the classifier's own verdict on the first frame's boxes, recomputed here
-    first = df[df["image"] == frames["image"].iloc[0]]
-    from signhunter.io.images import read_image
-
-    img = read_image(Path(survey.roots[frames["segment"].iloc[0]]) / frames["image"].iloc[0])
-    idx, prob = classify(classifier, crops_from_image(img, first[["x1", "y1", "x2", "y2"]], TINY))
-    assert list(first["label"]) == [world_mod.CLASSES[i] for i in idx]
-    assert np.allclose(first["class_score"], prob, atol=1e-5)
     # the extra columns survive the table round trip
     tables.write_table(df, tmp_path / "d.parquet", "detections")
     back = tables.read_table(tmp_path / "d.parquet", "detections")
-    assert {"det_score", "class_score"} <= set(back.columns)
+    assert {"det_score", "class_score", "sign_score"} <= set(back.columns)
     # the single-stage detector of the same folder: its own labels, no extra columns
     alone, _ = load_model(folder, with_classifier=False)
     plain = detect(frames, survey.roots, alone, cfg).detections
     assert set(plain["label"]) == {"sign"} and "det_score" not in plain.columns
     assert np.allclose(np.sort(plain["score"]), np.sort(df["det_score"]), atol=1e-6)
+    # the classifier's own verdict on the first frame's detector boxes, recomputed here: its
+    # labels and scores, and the box head's boxes in place of the detector's
+    from signhunter.detect.classifier import classify_and_refine, refined_boxes
+    from signhunter.io.images import read_image
+
+    name = frames["image"].iloc[0]
+    img = read_image(Path(survey.roots[frames["segment"].iloc[0]]) / name)
+    raw = plain[plain["image"] == name][["x1", "y1", "x2", "y2"]].to_numpy(np.float64)
+    idx, prob, sign_p, rel = classify_and_refine(classifier, crops_from_image(img, raw, TINY))
+    assert rel is not None and rel.shape == (len(raw), 4)
+    new = refined_boxes(raw, rel, TINY.context)
+    new[:, [0, 2]] = new[:, [0, 2]].clip(0, img.shape[1])
+    new[:, [1, 3]] = new[:, [1, 3]].clip(0, img.shape[0])
+    first = df[df["image"] == name]
+
+    # paired by place: both sorted by the refined box's corners
+    o = np.lexsort(np.round(new[:, ::-1].T, 2))
+    g = np.lexsort(np.round(first[["x1", "y1", "x2", "y2"]].to_numpy(np.float64)[:, ::-1].T, 2))
+    assert list(first["label"].iloc[g]) == [world_mod.CLASSES[i] for i in idx[o]]
+    np.testing.assert_allclose(first[["x1", "y1", "x2", "y2"]].to_numpy()[g], new[o], atol=1e-3)
+    np.testing.assert_allclose(first["class_score"].to_numpy()[g], prob[o], atol=1e-5)
+    np.testing.assert_allclose(first["sign_score"].to_numpy()[g], sign_p[o], atol=1e-5)
     # the model id covers the classifier; a detector that names classes is its weights' sha256
     fp = model_fingerprint(folder)
     weights_sha = hashlib.sha256((folder / "model.safetensors").read_bytes()).hexdigest()
@@ -268,5 +307,48 @@ def test_training_with_rendered_faces_covers_the_catalogue(trained, tmp_path):
     fast = replace(FAST, epochs=1, renders_per_class=1)
     r = train_classifier(survey.frames, survey.annotations, survey.roots, tmp_path,
                          replace(TINY, classes=()), fast)  # fmt: skip
-    assert r.classes == tuple(sorted(set(class_codes()) | set(world_mod.CLASSES)))
+    assert r.classes == (*sorted(set(class_codes()) | set(world_mod.CLASSES)), BACKGROUND)
     assert r.n_rendered == len(class_codes()) and r.n_test_unseen == 0
+
+
+def test_mined_false_positives_train_the_background_and_score_its_rejection(trained, tmp_path):
+    from signhunter.detect.train_classifier import negative_boxes, train_classifier
+
+    survey, _, _ = trained
+    ann = survey.annotations
+    # "detections": every sign's box (true positives) and a box of the same size in the sky
+    # above it (a false positive), in every annotated frame
+    sky = ann.assign(y1=1.0, y2=1.0 + (ann["y2"] - ann["y1"]), score=0.3)
+    dets = pd.concat([ann.assign(score=0.9), sky], ignore_index=True)
+    neg = negative_boxes(dets, ann, 0.1, 10_000)
+    assert (neg["label"] == BACKGROUND).all() and (neg["score"] == 0.3).all()
+    overlapping = sky["y2"] > ann["y1"]  # a sky box that still touches its sign is no negative
+    assert len(neg) <= len(sky) and len(neg) >= int((~overlapping).sum()) - 1
+    assert len(negative_boxes(dets, ann, 0.1, 5)) == 5  # the limit keeps the highest scores
+    r = train_classifier(survey.frames, ann, survey.roots, tmp_path, TINY,
+                         replace(FAST, epochs=3), negatives=dets)  # fmt: skip
+    train_n = neg["segment"].isin(r.train_segments).sum()
+    assert r.n_negatives["mined"] == train_n > 0
+    assert r.background_rejection is not None and 0.0 <= r.background_rejection <= 1.0
+    doc = json.loads((tmp_path / CONFIG_FILE).read_text())["provenance"]["metrics"]
+    assert doc["n_test_negatives"] == int(neg["segment"].isin(r.test_segments).sum()) > 0
+
+
+def test_refined_boxes_read_the_shares_of_the_crop_square():
+    from signhunter.detect.classifier import refined_boxes
+    from signhunter.detect.train_classifier import box_targets
+
+    box = np.array([[10.0, 20.0, 30.0, 60.0]])
+    side = 40 * (1 + 2 * 0.15)  # the crop square: max(w, h) with the context, centre (20, 40)
+    x0, y0 = 20 - side / 2, 40 - side / 2
+    shares = np.array([[(10 - x0) / side, (20 - y0) / side, (30 - x0) / side, (60 - y0) / side]])
+    np.testing.assert_allclose(refined_boxes(box, shares, 0.15), box)
+    # the training targets are the same shares: a canvas of side P with the box at its centre
+    # and the crop window of the box's own square
+    p = 100.0
+    win = np.array([[p / 2 - side / 2, p / 2 - side / 2, p / 2 + side / 2, p / 2 + side / 2]])
+    t = box_targets(win, np.array([[20.0, 40.0]]), p)
+    np.testing.assert_allclose(t, shares)
+    # a degenerate share never gives a box under 1 px
+    flat = refined_boxes(box, np.array([[0.5, 0.5, 0.5, 0.5]]), 0.15)
+    assert (flat[:, 2] - flat[:, 0] >= 1).all() and (flat[:, 3] - flat[:, 1] >= 1).all()

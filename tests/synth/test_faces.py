@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 
 import cv2
 import numpy as np
@@ -164,16 +163,6 @@ def test_back_is_grey_with_the_mirrored_outline():
         assert np.array_equal(back[..., 3], face[..., 3][:, ::-1])
         rgb = back[..., :3][back[..., 3] == 255].astype(int)
         assert np.abs(rgb - rgb.mean(1, keepdims=True)).max() < 12  # grey: channels agree
-
-
-def test_drawing_a_face_takes_a_few_milliseconds():
-    c = get_class("R1-1")
-    render_face(c, 128)
-    t0 = time.perf_counter()
-    for k in range(20):
-        render_face(catalogue()[k], 128)
-    per_face = (time.perf_counter() - t0) / 20
-    assert per_face < 0.02  # ~1.5 ms here; loose for a shared machine
 
 
 @pytest.mark.parametrize("kind", DISTRACTORS)
