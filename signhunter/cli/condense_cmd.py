@@ -43,6 +43,22 @@ def condense_command(
         "--max-range",
         help="A triangulated sign farther than this (m) from every camera falls back.",
     ),
+    stitch_radius: float = typer.Option(
+        _D.stitch_radius_m,
+        "--stitch-radius",
+        help="Tracks of one label whose signs are this close (m) and never share a frame are "
+        "one sign (0: off).",
+    ),
+    min_detections: int = typer.Option(
+        _D.min_detections,
+        "--min-detections",
+        help="Drop a sign of fewer detections unless its mean score reaches --single-min-score.",
+    ),
+    single_min_score: float = typer.Option(
+        _D.single_min_score,
+        "--single-min-score",
+        help="The mean score that keeps a sign of fewer than --min-detections detections.",
+    ),
 ) -> None:
     """Condense each track into one geolocated sign.
 
@@ -56,7 +72,13 @@ def condense_command(
     from signhunter.tables import read_table, resolve_output, write_table
 
     config = CondenseConfig(
-        method=method, weight_d0_m=d0, min_angle_deg=min_angle, max_range_m=max_range
+        method=method,
+        weight_d0_m=d0,
+        min_angle_deg=min_angle,
+        max_range_m=max_range,
+        stitch_radius_m=stitch_radius,
+        min_detections=min_detections,
+        single_min_score=single_min_score,
     )
     get_condenser(method)  # an unknown name fails before any reading
     dest = resolve_output(output, "signs table")

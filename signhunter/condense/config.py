@@ -21,9 +21,16 @@ class CondenseConfig:
     behind one of them) is not trusted; fall back.
     ``mrf_*``: the energy weights of Krylov et al. (2018), Eq. 4 (alpha, beta; the stand-alone
     price is 1 - alpha - beta), the ICM sweep limit and the clustering distance.
+    ``stitch_radius_m``: tracks of one label whose signs lie within this distance and that
+    never share a frame are one sign, condensed together (``condense.stitch``; 0 turns it off).
+    ``min_detections``: a sign condensed from fewer detections is dropped unless its mean score
+    is at least ``single_min_score`` (one sighting of a doubtful box is mostly a look-alike).
     """
 
     method: str = "weighted"
+    stitch_radius_m: float = 0.0
+    min_detections: int = 1
+    single_min_score: float = 0.0
     weight_d0_m: float = 10.0
     min_angle_deg: float = 2.0
     max_range_m: float = 150.0
@@ -54,6 +61,16 @@ class CondenseConfig:
             raise ConfigError(
                 "condense: mrf_depth_weight + mrf_multiview_weight must be < 1 "
                 "(the stand-alone price 1 - alpha - beta of Krylov et al., Eq. 4, must be positive)"
+            )
+        if not (math.isfinite(self.stitch_radius_m) and self.stitch_radius_m >= 0):
+            raise ConfigError(
+                f"condense: stitch_radius_m must be >= 0, got {self.stitch_radius_m!r}"
+            )
+        if self.min_detections < 1:
+            raise ConfigError(f"condense: min_detections must be >= 1, got {self.min_detections}")
+        if not 0.0 <= self.single_min_score <= 1.0:
+            raise ConfigError(
+                f"condense: single_min_score must be in [0, 1], got {self.single_min_score!r}"
             )
         if self.mrf_icm_sweeps < 1:
             raise ConfigError(f"condense: mrf_icm_sweeps must be >= 1, got {self.mrf_icm_sweeps}")

@@ -37,12 +37,10 @@ def condense(
     method = get_condenser(config.method)
     tracks = to_pandas(to_arrow(tracks, TRACKS, source))
     if tracks.empty:
-        out = empty_frame(SIGNS)
-        out["max_score"] = pd.Series(dtype=np.float32)
-        out["n_views"] = pd.Series(dtype=np.int32)
-        out["spread_m"] = pd.Series(dtype=np.float64)
-        out["fallback"] = pd.Series(dtype=object)
-        return out
+        return _empty_signs()
+    from signhunter.condense.stitch import stitch_tracks
+
+    tracks, _ = stitch_tracks(tracks, config)
     rows = []
     for track_id, group in tracks.groupby("track_id", sort=True):
         segments = pd.unique(group["segment"])
@@ -53,6 +51,10 @@ def condense(
                 source,
             )
         track = Track.from_frame(int(track_id), str(segments[0]), group)
+        if len(track) < config.min_detections and track.score.mean() < config.single_min_score:
+            if progress is not None:
+                progress(1)
+            continue  # too few sightings of too doubtful a box (CondenseConfig)
         est = method.estimate(track, config)
         spread = haversine_m(track.lat, track.lon, est.lat, est.lon)
         rows.append(
@@ -75,6 +77,8 @@ def condense(
         )
         if progress is not None:
             progress(1)
+    if not rows:
+        return _empty_signs()
     out = pd.DataFrame(rows).sort_values(["segment", "first_frame", "sign_id"], kind="stable")
     out = out.reset_index(drop=True)
     return out.astype(
@@ -88,6 +92,15 @@ def condense(
             "n_views": np.int32,
         }
     )
+
+
+def _empty_signs() -> pd.DataFrame:
+    out = empty_frame(SIGNS)
+    out["max_score"] = pd.Series(dtype=np.float32)
+    out["n_views"] = pd.Series(dtype=np.int32)
+    out["spread_m"] = pd.Series(dtype=np.float64)
+    out["fallback"] = pd.Series(dtype=object)
+    return out
 
 
 def fallback_counts(signs: pd.DataFrame) -> dict[str, int]:

@@ -1,0 +1,89 @@
+"""Stitching broken tracks, and dropping doubtful single sightings."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from signhunter.condense.config import CondenseConfig
+from signhunter.condense.stage import condense
+from signhunter.condense.stitch import stitch_tracks
+from signhunter.errors import ConfigError
+
+
+def _frames(df, first):
+    """Renumber a built track's frames to start at ``first`` (its images follow)."""
+    df = df.copy()
+    df["frame"] = df["frame"] + first
+    df["image"] = [f"JPEGImages/{f:06d}.jpg" for f in df["frame"]]
+    return df
+
+
+@pytest.fixture
+def broken(make_track):
+    """Track 1 (frames 0-2) and track 5 (frames 4-5) see one sign at (5, 40); track 2 sees a
+    sign 3 m away in frame 1 too (a second sign, as on an assembly); track 3 has another label;
+    track 4 is a sign 30 m on."""
+    cams = [(0, 0), (0, 7), (0, 14)]
+    return pd.concat(
+        [
+            make_track(cams, (5.0, 40.0), track_id=1),
+            _frames(make_track(cams[:2], (5.0, 41.0), track_id=5, first_detection_id=10), 4),
+            _frames(make_track(cams[1:2], (5.0, 43.0), track_id=2, first_detection_id=20), 1),
+            make_track(cams, (5.0, 40.5), track_id=3, labels=["W1-1"] * 3, first_detection_id=30),
+            make_track(cams, (5.0, 70.0), track_id=4, first_detection_id=40),
+        ],
+        ignore_index=True,
+    )
+
+
+def test_tracks_of_one_sign_that_never_share_a_frame_are_stitched(broken):
+    out, joins = stitch_tracks(broken, CondenseConfig(stitch_radius_m=5.0))
+    assert joins == 1
+    ids = out.groupby("detection_id")["track_id"].first()
+    assert set(ids[ids.index < 20]) == {1}  # track 5 joined track 1 (the smaller id)
+    assert set(ids[(ids.index >= 20) & (ids.index < 30)]) == {2}  # shares frame 1 with 1
+    assert set(ids[(ids.index >= 30) & (ids.index < 40)]) == {3}  # another label
+    assert set(ids[ids.index >= 40]) == {4}  # 30 m away
+    signs = condense(broken, CondenseConfig(stitch_radius_m=5.0))
+    assert sorted(signs["sign_id"]) == [1, 2, 3, 4]
+    assert int(signs.set_index("sign_id").loc[1, "n_detections"]) == 3 + 2
+
+
+def test_stitching_is_off_by_default_and_by_radius(broken):
+    assert stitch_tracks(broken, CondenseConfig())[1] == 0
+    assert stitch_tracks(broken, CondenseConfig(stitch_radius_m=0.5))[1] == 0  # 1 m apart
+    assert len(condense(broken)) == 5
+
+
+def test_a_chain_is_refused_when_the_joined_tracks_would_share_a_frame(make_track):
+    # 1 (frame 0) and 2 (frame 1) join first (closest); 3 (frame 1 too) may not join them
+    a = make_track([(0, 0)], (5.0, 40.0), track_id=1)
+    b = _frames(make_track([(0, 0)], (5.0, 40.5), track_id=2, first_detection_id=1), 1)
+    c = _frames(make_track([(0, 0)], (5.0, 41.5), track_id=3, first_detection_id=2), 1)
+    out, joins = stitch_tracks(pd.concat([a, b, c]), CondenseConfig(stitch_radius_m=5.0))
+    assert joins == 1 and sorted(out["track_id"]) == [1, 1, 3]
+
+
+def test_doubtful_single_sightings_are_dropped(make_track):
+    tracks = pd.concat(
+        [
+            make_track([(0, 0)], (5.0, 40.0), track_id=1, scores=[0.45]),  # doubtful, once
+            make_track([(0, 0)], (5.0, 60.0), track_id=2, scores=[0.8], first_detection_id=1),
+            make_track([(0, 0), (0, 7)], (5.0, 80.0), track_id=3, scores=[0.3, 0.3],
+                       first_detection_id=2),
+        ]
+    )  # fmt: skip
+    cfg = CondenseConfig(min_detections=2, single_min_score=0.6)
+    assert sorted(condense(tracks, cfg)["sign_id"]) == [2, 3]
+    assert len(condense(tracks, CondenseConfig(min_detections=2, single_min_score=1.0))) == 1
+    assert condense(tracks.iloc[:1], cfg).empty  # every sign dropped: an empty table
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("stitch_radius_m", -1.0), ("min_detections", 0), ("single_min_score", 1.5)],
+)
+def test_bad_settings_are_named(field, value):
+    with pytest.raises(ConfigError, match=field):
+        CondenseConfig(**{field: value})
