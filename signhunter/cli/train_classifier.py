@@ -92,6 +92,11 @@ def train_classifier_command(
         "--background/--no-background",
         help="Learn a 'not a sign' class that vetoes the detector's false positives.",
     ),
+    refine_boxes: bool = typer.Option(
+        _T.refine_boxes,
+        "--refine-boxes/--no-refine-boxes",
+        help="Train the box head that refines the detector's boxes from the crop.",
+    ),
     negatives: list[Path] = typer.Option(
         [],
         "--negatives",
@@ -127,6 +132,7 @@ def train_classifier_command(
         split_radius_m=split.get("split_radius_m", _T.split_radius_m),
         renders_per_class=renders_per_class,
         background=background,
+        refine_boxes=refine_boxes,
         distractors_per_kind=distractors_per_kind,
         threads=threads,
     ).validate()

@@ -32,6 +32,12 @@ def register_train(train_app: typer.Typer) -> None:
             help="A detections table of these segments to measure the noise from.",
         ),
         noise_file: Path | None = typer.Option(None, "--noise", help="A noise model JSON to use."),
+        noise_iou: float = typer.Option(
+            0.9,
+            "--noise-iou",
+            help="An annotation's noise record needs exactly one detection over this IoU (the "
+            "paper's 0.9 keeps only the best boxes; lower it when that leaves few records).",
+        ),
         epochs: int = typer.Option(_D.epochs, "--epochs"),
         lr: float = typer.Option(_D.lr, "--lr"),
         batch_size: int = typer.Option(_D.batch_size, "--batch-size"),
@@ -55,6 +61,8 @@ def register_train(train_app: typer.Typer) -> None:
         from signhunter.track.weights import save_similarity
 
         console = stderr_console()
+        if not 0.0 < noise_iou < 1.0:
+            raise ConfigError(f"--noise-iou {noise_iou}: expected 0 < IoU < 1")
         if sum(x is not None for x in (detector, detections, noise_file)) > 1:
             raise ConfigError("give at most one of --detector, --detections, --noise")
         config = SimilarityTrainConfig(
@@ -77,7 +85,7 @@ def register_train(train_app: typer.Typer) -> None:
         elif detections is not None:
             from signhunter.tables import read_table
 
-            noise = measure_noise(ann, read_table(detections, "detections"))
+            noise = measure_noise(ann, read_table(detections, "detections"), noise_iou)
         elif detector is not None:
             from signhunter.detect.stage import detect
             from signhunter.detect.weights import load_model
@@ -91,7 +99,7 @@ def register_train(train_app: typer.Typer) -> None:
                     model,
                     on_chunk=lambda d, t, n: bar.update(task, completed=d),
                 )
-            noise = measure_noise(ann, result.detections)
+            noise = measure_noise(ann, result.detections, noise_iou)
         else:
             noise = default_noise()
         s = noise.summary()

@@ -28,9 +28,12 @@ class CondenseConfig:
     """
 
     method: str = "weighted"
-    stitch_radius_m: float = 0.0
-    min_detections: int = 1
-    single_min_score: float = 0.0
+    # chosen on the shipped detector's held-out segments (docs/results.md, "Choosing the
+    # defaults"): stitching 8 m and dropping single sightings under 0.5 took the end-to-end F1
+    # there from 0.70 to 0.77 (geometric tracker; learned 0.66 to 0.76)
+    stitch_radius_m: float = 8.0
+    min_detections: int = 2
+    single_min_score: float = 0.5
     weight_d0_m: float = 10.0
     min_angle_deg: float = 2.0
     max_range_m: float = 150.0

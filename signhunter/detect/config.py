@@ -190,7 +190,10 @@ class DetectConfig:
     model, else network).
     """
 
-    score_threshold: float = 0.4
+    # chosen with the condense defaults on the shipped detector's held-out segments (end-to-end
+    # F1 0.77 against 0.75 at 0.4, docs/results.md): 0.4 kept twice the false detections (315
+    # against 155) for a quarter more true ones (542 against 434)
+    score_threshold: float = 0.5
     transform: str = "spherical"
     offsets: str = "auto"
     batch_size: int = 2

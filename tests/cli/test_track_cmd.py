@@ -213,3 +213,10 @@ def test_train_similarity_bad_noise_file(tmp_path):
         ]
     )
     assert r.exit_code == 1 and "not a noise model JSON" in r.output
+
+
+def test_train_similarity_noise_iou_must_be_an_overlap(tmp_path):
+    r = run(
+        ["train", "similarity", str(tmp_path), "--out", str(tmp_path / "m"), "--noise-iou", "1.5"]
+    )
+    assert r.exit_code == 2 and "--noise-iou 1.5: expected 0 < IoU < 1" in r.output

@@ -50,10 +50,12 @@ def test_tracks_of_one_sign_that_never_share_a_frame_are_stitched(broken):
     assert int(signs.set_index("sign_id").loc[1, "n_detections"]) == 3 + 2
 
 
-def test_stitching_is_off_by_default_and_by_radius(broken):
-    assert stitch_tracks(broken, CondenseConfig())[1] == 0
+def test_stitching_is_on_by_default_and_off_at_radius_zero(broken):
+    assert CondenseConfig().stitch_radius_m == 8.0  # chosen on held-out data (results.md)
+    assert stitch_tracks(broken, CondenseConfig())[1] == 1
+    assert stitch_tracks(broken, CondenseConfig(stitch_radius_m=0.0))[1] == 0
     assert stitch_tracks(broken, CondenseConfig(stitch_radius_m=0.5))[1] == 0  # 1 m apart
-    assert len(condense(broken)) == 5
+    assert len(condense(broken, CondenseConfig(stitch_radius_m=0.0))) == 5
 
 
 def test_a_chain_is_refused_when_the_joined_tracks_would_share_a_frame(make_track):
