@@ -36,6 +36,22 @@ def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / np.maximum(area_a[:, None] + area_b[None, :] - inter, 1e-9)
 
 
+def greedy_matches(det_boxes: np.ndarray, truth_boxes: np.ndarray, iou_min: float):
+    """COCO's greedy rule: each detection in the given order (best score first) takes the unused
+    truth box it overlaps most, if that IoU is at least ``iou_min``. ``[(det, truth), ...]``
+    as row positions."""
+    iou = _iou(np.asarray(det_boxes, np.float64), np.asarray(truth_boxes, np.float64))
+    used = np.zeros(iou.shape[1], bool)
+    pairs = []
+    for i in range(iou.shape[0]):
+        cand = np.where(used, -1.0, iou[i])
+        j = int(np.argmax(cand)) if len(cand) else 0
+        if len(cand) and cand[j] >= iou_min:
+            used[j] = True
+            pairs.append((i, j))
+    return pairs
+
+
 def mean_average_precision(detections, annotations, frames) -> dict:
     """``{"map50": float, "per_class": {label: AP}}`` (NaN-free: classes without truth omitted)."""
     from pycocotools.coco import COCO
@@ -126,30 +142,22 @@ def true_detections(detections, annotations) -> pd.DataFrame:
         if tg is None:
             continue
         dg = dg.sort_values("score", ascending=False, kind="stable")
-        iou = _iou(
-            dg[["x1", "y1", "x2", "y2"]].to_numpy(np.float64),
-            tg[["x1", "y1", "x2", "y2"]].to_numpy(np.float64),
-        )
-        used = np.zeros(len(tg), bool)
-        for i in range(len(dg)):
-            cand = np.where(used, -1.0, iou[i])
-            j = int(np.argmax(cand))
-            if cand[j] >= IOU:
-                used[j] = True
-                d, t = dg.iloc[i], tg.iloc[j]
-                rows.append(
-                    {
-                        "detection_id": int(d["detection_id"]),
-                        "segment": key[0],
-                        "image": key[1],
-                        "label": key[2],
-                        "sign_id": t["sign_id"],
-                        "pred_lat": d["lat"],
-                        "pred_lon": d["lon"],
-                        "truth_lat": t["lat"],
-                        "truth_lon": t["lon"],
-                    }
-                )
+        cols = ["x1", "y1", "x2", "y2"]
+        for i, j in greedy_matches(dg[cols].to_numpy(), tg[cols].to_numpy(), IOU):
+            d, t = dg.iloc[i], tg.iloc[j]
+            rows.append(
+                {
+                    "detection_id": int(d["detection_id"]),
+                    "segment": key[0],
+                    "image": key[1],
+                    "label": key[2],
+                    "sign_id": t["sign_id"],
+                    "pred_lat": d["lat"],
+                    "pred_lon": d["lon"],
+                    "truth_lat": t["lat"],
+                    "truth_lon": t["lon"],
+                }
+            )
     df = pd.DataFrame(
         rows,
         columns=[

@@ -180,27 +180,19 @@ def fit_range_model(
 def _matched(detections: pd.DataFrame, annotations: pd.DataFrame, iou_min: float):
     """``(detection rows, annotation rows)`` index arrays: each detection paired with the
     unused annotation of its image it overlaps most (IoU >= ``iou_min``), by score, any class."""
-    from signhunter.detect.evaluation import _iou
+    from signhunter.detect.evaluation import greedy_matches
 
     det_idx, ann_idx = [], []
+    cols = ["x1", "y1", "x2", "y2"]
     groups = {k: g for k, g in annotations.groupby(["segment", "image"], sort=False)}
     for key, dg in detections.groupby(["segment", "image"], sort=False):
         tg = groups.get(key)
         if tg is None:
             continue
         dg = dg.sort_values("score", ascending=False, kind="stable")
-        iou = _iou(
-            dg[["x1", "y1", "x2", "y2"]].to_numpy(np.float64),
-            tg[["x1", "y1", "x2", "y2"]].to_numpy(np.float64),
-        )
-        used = np.zeros(len(tg), bool)
-        for i in range(len(dg)):
-            cand = np.where(used, -1.0, iou[i])
-            j = int(np.argmax(cand))
-            if cand[j] >= iou_min:
-                used[j] = True
-                det_idx.append(dg.index[i])
-                ann_idx.append(tg.index[j])
+        for i, j in greedy_matches(dg[cols].to_numpy(), tg[cols].to_numpy(), iou_min):
+            det_idx.append(dg.index[i])
+            ann_idx.append(tg.index[j])
     return np.asarray(det_idx, dtype=np.int64), np.asarray(ann_idx, dtype=np.int64)
 
 

@@ -158,6 +158,30 @@ def collect_crops(
     return CropSet(px, np.asarray(labels, np.int64), names, wh, bgs), skipped
 
 
+def _paste_centred(face, backgrounds, box_px, squeeze, size, rng):
+    """``(canvas (3, P, P) uint8, (w, h))``: an RGBA ``face`` squeezed horizontally by a
+    factor drawn from ``squeeze`` (None: not at all), scaled so its longer side is ``box_px``
+    times a factor from ``size``, dimmed or lit (x 0.6-1.1) and pasted by its alpha at the
+    centre of a random one of ``backgrounds`` (F, 3, P, P)."""
+    import cv2
+
+    p = backgrounds.shape[-1]
+    fh, fw = face.shape[:2]
+    fw_seen = fw * rng.uniform(*squeeze) if squeeze is not None else fw
+    scale = box_px * rng.uniform(*size) / max(fh, fw_seen)
+    tw, th = max(1, round(fw_seen * scale)), max(1, round(fh * scale))
+    small = cv2.resize(face, (tw, th), interpolation=cv2.INTER_AREA)
+    canvas = backgrounds[int(rng.integers(len(backgrounds)))].transpose(1, 2, 0).copy()
+    x0, y0 = (p - tw) // 2, (p - th) // 2
+    xs, ys = slice(max(0, x0), min(p, x0 + tw)), slice(max(0, y0), min(p, y0 + th))
+    part = small[ys.start - y0 : ys.stop - y0, xs.start - x0 : xs.stop - x0]
+    a = part[..., 3:].astype(np.float32) / 255.0
+    rgb = part[..., :3].astype(np.float32) * rng.uniform(0.6, 1.1)
+    region = canvas[ys, xs].astype(np.float32)
+    canvas[ys, xs] = np.clip(a * rgb + (1 - a) * region, 0, 255).astype(np.uint8)
+    return canvas.transpose(2, 0, 1), (tw, th)
+
+
 def render_canvases(
     classes: tuple[str, ...],
     backgrounds: np.ndarray,
@@ -171,7 +195,6 @@ def render_canvases(
     angle), dimmed or lit (x 0.6-1.1), scaled so that it fills the canvas as an annotated box
     does, and pasted by its alpha on a random background patch. Gives the classes no training
     segment holds (and the thin tail) examples; the usual augmentation follows."""
-    import cv2
 
     from signhunter.errors import SignhunterError
     from signhunter.synth.catalogue import get_class
@@ -187,23 +210,11 @@ def render_canvases(
             continue  # not a catalogue class: real crops only
         for _ in range(per_class):
             face = render_face(sign, int(rng.integers(10, 65)), rng)
-            fh, fw = face.shape[:2]
-            fw_seen = fw * rng.uniform(0.7, 1.0)
-            scale = box_px * rng.uniform(0.9, 1.1) / max(fh, fw_seen)
-            tw, th = max(1, round(fw_seen * scale)), max(1, round(fh * scale))
-            small = cv2.resize(face, (tw, th), interpolation=cv2.INTER_AREA)
-            canvas = backgrounds[int(rng.integers(len(backgrounds)))].transpose(1, 2, 0).copy()
-            x0, y0 = (p - tw) // 2, (p - th) // 2
-            xs, ys = slice(max(0, x0), min(p, x0 + tw)), slice(max(0, y0), min(p, y0 + th))
-            part = small[ys.start - y0 : ys.stop - y0, xs.start - x0 : xs.stop - x0]
-            a = part[..., 3:].astype(np.float32) / 255.0
-            rgb = part[..., :3].astype(np.float32) * rng.uniform(0.6, 1.1)
-            region = canvas[ys, xs].astype(np.float32)
-            canvas[ys, xs] = np.clip(a * rgb + (1 - a) * region, 0, 255).astype(np.uint8)
-            pixels.append(canvas.transpose(2, 0, 1))
+            canvas, wh = _paste_centred(face, backgrounds, box_px, (0.7, 1.0), (0.9, 1.1), rng)
+            pixels.append(canvas)
             labels.append(k)
             names.append(code)
-            whs.append((tw, th))
+            whs.append(wh)
     if not pixels:
         return CropSet(
             np.zeros((0, 3, p, p), np.uint8), np.zeros(0, np.int64), [], np.zeros((0, 2))
@@ -258,7 +269,6 @@ def render_negatives(
     as it is, and ``per_kind`` look-alikes of each ``synth.distractors`` kind (billboards,
     licence plates, business signs, ...) drawn 10-64 px tall and pasted like the rendered faces
     of :func:`render_canvases` -- the things a sign detector is fooled by."""
-    import cv2
 
     from signhunter.detect.classifier import BACKGROUND
     from signhunter.synth.distractors import DISTRACTORS, render_distractor
@@ -270,20 +280,9 @@ def render_negatives(
     for kind in DISTRACTORS:
         for _ in range(per_kind):
             face, _, _ = render_distractor(kind, int(rng.integers(10, 65)), rng)
-            fh, fw = face.shape[:2]
-            scale = box_px * rng.uniform(0.8, 1.1) / max(fh, fw)
-            tw, th = max(1, round(fw * scale)), max(1, round(fh * scale))
-            small = cv2.resize(face, (tw, th), interpolation=cv2.INTER_AREA)
-            canvas = backgrounds[int(rng.integers(len(backgrounds)))].transpose(1, 2, 0).copy()
-            x0, y0 = (p - tw) // 2, (p - th) // 2
-            xs, ys = slice(max(0, x0), min(p, x0 + tw)), slice(max(0, y0), min(p, y0 + th))
-            part = small[ys.start - y0 : ys.stop - y0, xs.start - x0 : xs.stop - x0]
-            a = part[..., 3:].astype(np.float32) / 255.0
-            rgb = part[..., :3].astype(np.float32) * rng.uniform(0.6, 1.1)
-            region = canvas[ys, xs].astype(np.float32)
-            canvas[ys, xs] = np.clip(a * rgb + (1 - a) * region, 0, 255).astype(np.uint8)
-            pixels.append(canvas.transpose(2, 0, 1))
-            whs.append((tw, th))
+            canvas, wh = _paste_centred(face, backgrounds, box_px, None, (0.8, 1.1), rng)
+            pixels.append(canvas)
+            whs.append(wh)
     n = len(pixels)
     return CropSet(
         np.stack(pixels) if n else np.zeros((0, 3, p, p), np.uint8),
