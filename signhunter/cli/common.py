@@ -64,3 +64,23 @@ def track_progress(items: Iterable, total: int, description: str, console: Conso
         for item in items:
             yield item
             bar.advance(task)
+
+
+def training_command(trainer: str, paths, params: dict) -> str:
+    """The exact ``signhunter train TRAINER`` command, every option given spelled out (a flag
+    pair as ``--x`` / ``--no-x``, a repeatable option once per value), to record with weights."""
+    import shlex
+
+    args = ["signhunter", "train", trainer, *[str(p) for p in paths]]
+    for name, value in params.items():
+        if name == "paths" or value is None:
+            continue
+        flag = "--" + name.replace("_", "-")
+        if isinstance(value, bool):
+            args.append(flag if value else "--no-" + name.replace("_", "-"))
+        elif isinstance(value, list):
+            for v in value:
+                args += [flag, str(v)]
+        else:
+            args += [flag, str(value)]
+    return shlex.join(args)

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import shlex
 from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.common import handle_errors, progress, stderr_console, training_command
 from signhunter.detect.config import ClassifierConfig, ClassifierTrainConfig
 
 _C = ClassifierConfig()
@@ -21,20 +20,7 @@ def register_train(train_app: typer.Typer) -> None:
 
 
 def command_line(paths, params: dict) -> str:
-    """The exact command, every option given spelled out, to record with the weights."""
-    args = ["signhunter", "train", "classifier", *[str(p) for p in paths]]
-    for name, value in params.items():
-        flag = "--" + name.replace("_", "-")
-        if name == "paths" or value is None:
-            continue
-        if isinstance(value, bool):
-            args.append(flag if value else "--no-" + name.replace("_", "-"))
-        elif isinstance(value, list):
-            for v in value:
-                args += [flag, str(v)]
-        else:
-            args += [flag, str(value)]
-    return shlex.join(args)
+    return training_command("classifier", paths, params)
 
 
 def detector_split(out: Path) -> dict:

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import shlex
 from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.common import handle_errors, progress, stderr_console, training_command
 from signhunter.detect.config import DetectorConfig, TrainConfig
 
 _M = DetectorConfig()
@@ -46,17 +45,7 @@ def parse_sizes(text: str) -> tuple[int, ...]:
 
 
 def command_line(paths, params: dict) -> str:
-    """The exact command, every option spelled out, to record with the weights."""
-    args = ["signhunter", "train", "detector", *[str(p) for p in paths]]
-    for name, value in params.items():
-        if name == "paths" or value is None:
-            continue
-        flag = "--" + name.replace("_", "-")
-        if isinstance(value, bool):
-            args.append(flag if value else "--no-" + name.replace("_", "-"))
-        else:
-            args += [flag, str(value)]
-    return shlex.join(args)
+    return training_command("detector", paths, params)
 
 
 @handle_errors

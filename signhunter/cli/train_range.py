@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import shlex
 from dataclasses import replace
 from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, stderr_console
+from signhunter.cli.common import handle_errors, stderr_console, training_command
 from signhunter.detect.ranging import RangeConfig
 
 _R = RangeConfig()
@@ -19,13 +18,7 @@ def register_train(train_app: typer.Typer) -> None:
 
 
 def command_line(paths, params: dict) -> str:
-    args = ["signhunter", "train", "range", *[str(p) for p in paths]]
-    for name, value in params.items():
-        if name == "paths" or value is None or value == []:
-            continue
-        for v in value if isinstance(value, list) else [value]:
-            args += ["--" + name.replace("_", "-"), str(v)]
-    return shlex.join(args)
+    return training_command("range", paths, params)
 
 
 @handle_errors
