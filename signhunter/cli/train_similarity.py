@@ -32,6 +32,12 @@ def register_train(train_app: typer.Typer) -> None:
             help="A detections table of these segments to measure the noise from.",
         ),
         noise_file: Path | None = typer.Option(None, "--noise", help="A noise model JSON to use."),
+        persistent_noise: float = typer.Option(
+            _D.persistent_noise,
+            "--persistent-noise",
+            help="Share of the position error's variance a sign keeps across its frames (0: "
+            "independent per detection, the paper's sampling).",
+        ),
         noise_iou: float = typer.Option(
             0.9,
             "--noise-iou",
@@ -72,6 +78,7 @@ def register_train(train_app: typer.Typer) -> None:
             copies=copies,
             max_gap=max_gap,
             seed=seed,
+            persistent_noise=persistent_noise,
             num_threads=threads,
         )
         survey = read_survey(paths)

@@ -119,6 +119,7 @@ class SimilarityTrainConfig:
     hard_negative_weight: int = 2
     hard_radius_m: float = 30.0
     crop_dropout: float = 0.05
+    persistent_noise: float = 0.0  # share of the position error a sign keeps (noise.apply_noise)
     num_threads: int = 0  # 0: leave torch's default
     model: SimilarityConfig = field(default_factory=SimilarityConfig)
 
@@ -135,3 +136,5 @@ class SimilarityTrainConfig:
             raise ConfigError(f"copies must be >= 1, got {self.copies}")
         if not 0.0 <= self.crop_dropout <= 1.0:
             raise ConfigError(f"crop_dropout must be in [0, 1], got {self.crop_dropout}")
+        if not 0.0 <= self.persistent_noise <= 1.0:
+            raise ConfigError(f"persistent_noise must be in [0, 1], got {self.persistent_noise}")

@@ -73,6 +73,11 @@ class NoiseModel:
 
     def sample(self, rng: np.random.Generator, range_m) -> tuple[np.ndarray, np.ndarray]:
         """``(errors (k, 6), class_agree (k,))`` for signs at ranges ``range_m`` (k,)."""
+        pick = self.pick(rng, range_m)
+        return self.error[pick], self.class_agree[pick]
+
+    def pick(self, rng: np.random.Generator, range_m) -> np.ndarray:
+        """Indices of the records drawn for signs at ranges ``range_m`` (see the module doc)."""
         range_m = np.asarray(range_m, dtype=np.float64)
         bins = np.asarray(RANGE_BINS)
         query_bin = np.clip(np.searchsorted(bins, range_m, side="right") - 1, 0, len(bins) - 2)
@@ -86,7 +91,7 @@ class NoiseModel:
             if len(pool) == 0:
                 pool = np.arange(len(self.range_m))
             pick[want] = pool[rng.integers(0, len(pool), size=len(want))]
-        return self.error[pick], self.class_agree[pick]
+        return pick
 
     def wrong_label(self, rng: np.random.Generator, true_label: str, classes) -> str:
         """A predicted label other than ``true_label``: from the confusion row, else uniform."""
@@ -262,9 +267,19 @@ def default_noise(n: int = 4000, seed: int = 0) -> NoiseModel:
 
 
 def apply_noise(
-    annotations: pd.DataFrame, noise: NoiseModel, rng: np.random.Generator, classes=None
+    annotations: pd.DataFrame,
+    noise: NoiseModel,
+    rng: np.random.Generator,
+    classes=None,
+    persistent: float = 0.0,
 ) -> pd.DataFrame:
     """Detections made from annotations by drawing the detector's errors (oracle detections).
+
+    ``persistent`` (0 to 1): the share of the position error's variance that belongs to the
+    sign rather than to the frame. A real detector errs alike in every frame of one sign (its
+    class's size, its box), so with ``persistent`` > 0 each ``(segment, sign_id)`` draws one
+    record too, whose errors relative to its range are applied at every frame's range, and a
+    detection's position error is ``sqrt(p) x persistent + sqrt(1 - p) x fresh``.
 
     Returns a DataFrame with every DETECTIONS column (``score`` 1, ``detection_id`` 0..n-1,
     ``forward_m``/``left_m`` the noisy offset, ``lat``/``lon`` the noisy position) and the
@@ -288,6 +303,16 @@ def apply_noise(
         *cam, ann["lat"].to_numpy(np.float64), ann["lon"].to_numpy(np.float64)
     )
     err, agree = noise.sample(rng, fwd)
+    if persistent > 0 and "sign_id" in ann.columns:
+        keys = pd.MultiIndex.from_arrays([ann["segment"], ann["sign_id"]])
+        codes, uniques = pd.factorize(keys)
+        group_range = pd.Series(fwd).groupby(codes).median().to_numpy()
+        own = noise.pick(rng, group_range)  # each sign's record, relative to its own range
+        rel = noise.error[own, :2] / np.maximum(noise.range_m[own], 1.0)[:, None]
+        err = err.copy()
+        err[:, :2] = np.sqrt(1 - persistent) * err[:, :2] + np.sqrt(persistent) * (
+            rel[codes] * np.maximum(fwd, 1.0)[:, None]
+        )
     fwd2, left2 = fwd + err[:, 0], left + err[:, 1]
     th = np.radians(cam[2])
     east = fwd2 * np.sin(th) - left2 * np.cos(th)

@@ -66,12 +66,17 @@ class TrainResult:
 
 
 def corrupted_copies(
-    annotations: pd.DataFrame, noise: NoiseModel, copies: int, rng: np.random.Generator, classes
+    annotations: pd.DataFrame,
+    noise: NoiseModel,
+    copies: int,
+    rng: np.random.Generator,
+    classes,
+    persistent: float = 0.0,
 ) -> pd.DataFrame:
     """``copies`` corrupted copies of the annotations, stacked, with truth columns kept."""
     parts = []
     for c in range(copies):
-        d = apply_noise(annotations, noise, rng, classes)
+        d = apply_noise(annotations, noise, rng, classes, persistent)
         d["true_label"] = annotations["label"].astype(str).to_numpy(object)
         d["true_lat"] = annotations["lat"].to_numpy(np.float64)
         d["true_lon"] = annotations["lon"].to_numpy(np.float64)
@@ -228,7 +233,9 @@ def train_similarity(
         from dataclasses import replace
 
         model_cfg = replace(model_cfg, classes=tuple(sorted(set(map(str, annotations["label"])))))
-    dets = corrupted_copies(annotations, noise, config.copies, rng, model_cfg.classes)
+    dets = corrupted_copies(
+        annotations, noise, config.copies, rng, model_cfg.classes, config.persistent_noise
+    )
 
     def crop_progress(done, total):
         if progress:

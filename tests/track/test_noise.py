@@ -100,3 +100,43 @@ def test_apply_noise_makes_detections():
     assert list(dets["sign_id"]) == ["a", "b", "c"] and (dets["detection_id"] == [0, 1, 2]).all()
     again = apply_noise(ann, default_noise(), np.random.default_rng(1))
     assert (again["lat"] == dets["lat"]).all()  # seeded
+
+
+def test_persistent_noise_keeps_a_signs_relative_error_across_frames():
+    from signhunter.geo import offset_to_position
+    from signhunter.track.features import to_camera_frame
+
+    # one sign seen from cameras 50, 40, 30 and 20 m before it, straight north
+    cams = [offset_to_position(44.0, -73.0, 0.0, -r, 0.0) for r in (50.0, 40.0, 30.0, 20.0)]
+    ann = pd.DataFrame(
+        {
+            "segment": "s",
+            "frame": np.arange(4, dtype=np.int32),
+            "image": [f"{i}.jpg" for i in range(4)],
+            "camera_lat": [c[0] for c in cams],
+            "camera_lon": [c[1] for c in cams],
+            "camera_heading": np.float32(0.0),
+            "sign_id": "a",
+            "label": "R1-1",
+            "x1": 100.0,
+            "y1": 100.0,
+            "x2": 120.0,
+            "y2": 120.0,
+            "lat": 44.0,
+            "lon": -73.0,
+        }
+    )
+    # a model of one record: 10 % of the range forward, 5 % left, at 50 m
+    one = NoiseModel(np.array([50.0]), np.array([[5.0, 2.5, 0, 0, 0, 0]]), np.array([True]))
+    dets = apply_noise(ann, one, np.random.default_rng(0), persistent=1.0)
+    fwd, left = dets["forward_m"].to_numpy(np.float64), dets["left_m"].to_numpy(np.float64)
+    ranges, _ = to_camera_frame(
+        ann["camera_lat"].to_numpy(), ann["camera_lon"].to_numpy(),
+        ann["camera_heading"].to_numpy(np.float64), ann["lat"].to_numpy(), ann["lon"].to_numpy(),
+    )  # fmt: skip
+    # all persistent: the sign's own record, scaled to each frame's range (10 % and 5 %)
+    np.testing.assert_allclose(fwd - ranges, 0.10 * ranges, atol=1e-4)
+    np.testing.assert_allclose(left, 0.05 * ranges, atol=1e-4)
+    # none persistent: the record's metres as they are, at every range
+    fresh = apply_noise(ann, one, np.random.default_rng(0), persistent=0.0)
+    np.testing.assert_allclose(fresh["forward_m"].to_numpy() - ranges, 5.0, atol=1e-4)
