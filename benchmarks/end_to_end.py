@@ -26,7 +26,7 @@ from signhunter.condense.config import CondenseConfig
 from signhunter.condense.stage import condense
 from signhunter.detect.config import DetectConfig
 from signhunter.detect.evaluation import evaluate_detections
-from signhunter.detect.stage import detect
+from signhunter.detect.stage import detect, sign_here_score
 from signhunter.detect.weights import load_model
 from signhunter.evaluate.config import EvaluateConfig
 from signhunter.evaluate.stage import evaluate
@@ -114,10 +114,7 @@ def main() -> None:
         if args.save_detections is not None:
             write_table(all_dets, args.save_detections, "detections")
     t_detect = time.perf_counter() - t0
-    if "det_score" in all_dets.columns:
-        own = all_dets["det_score"] * all_dets["sign_score"]
-    else:
-        own = all_dets["score"]
+    own = sign_here_score(all_dets)
     dets = all_dets[own >= DetectConfig().score_threshold].reset_index(drop=True)
     detector = evaluate_detections(all_dets, ann, survey.frames)
     dets.attrs["signhunter"] = {"segments": roots}

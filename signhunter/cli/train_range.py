@@ -56,6 +56,7 @@ def train_range_command(
     from rich.markup import escape
 
     from signhunter.detect import ranging
+    from signhunter.detect.stage import sign_here_score
     from signhunter.detect.weights import read_info
     from signhunter.errors import InputError
     from signhunter.io.segments import read_survey
@@ -79,11 +80,7 @@ def train_range_command(
                 "`detect --offsets network`",
                 detections,
             )
-        if "det_score" in dets.columns:
-            kept = dets["det_score"] * dets.get("sign_score", 1.0)
-        else:
-            kept = dets["score"]
-        dets = dets[kept >= min_score]
+        dets = dets[sign_here_score(dets) >= min_score]
         roots = truth or [Path(p) for p in (meta.get("segments") or {}).values()]
         if not roots:
             raise InputError("no --truth and no segments in the table's metadata", detections)

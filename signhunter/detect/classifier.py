@@ -14,7 +14,6 @@ Every problem with them raises :class:`ModelError` with one line naming the file
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,10 +21,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from signhunter import __version__
 from signhunter.detect.config import ClassifierConfig
 from signhunter.errors import ConfigError, ModelError
-from signhunter.tables import atomic_write, atomic_write_text
 
 __all__ = [
     "ClassifierConfig",
@@ -249,22 +246,12 @@ def has_classifier(model_dir: str | Path) -> bool:
 
 def save_classifier(model: CropClassifier, out_dir: str | Path, provenance: dict | None = None):
     """Write ``classifier.safetensors`` then ``classifier.json`` into ``out_dir``, atomically."""
-    from safetensors.torch import save
+    from signhunter.detect.weights import write_model_files
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    data = save(state, metadata={"format": FORMAT, "format_version": str(FORMAT_VERSION)})
-    atomic_write(out / WEIGHTS_FILE, lambda f: f.write(data))
-    doc = {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "signhunter_version": __version__,
-        "config": model.config.to_dict(),
-        "provenance": provenance or {},
-    }
-    atomic_write_text(out / CONFIG_FILE, json.dumps(doc, indent=2, sort_keys=True) + "\n")
-    return out
+    return write_model_files(
+        out_dir, state, WEIGHTS_FILE, CONFIG_FILE, FORMAT, FORMAT_VERSION, model.config, provenance
+    )
 
 
 def read_classifier_info(model_dir: str | Path) -> ClassifierInfo:

@@ -255,7 +255,6 @@ def fuse_offsets(
     width,
     height,
     forward_m: np.ndarray,
-    left_m: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The network's range fused with the size prior's, by inverse variance; the bearing
     from the box column.
@@ -266,10 +265,9 @@ def fuse_offsets(
     they are averaged in log range. The lateral offset is the fused range times the bearing of
     the box centre column (``(c_x - u) / f``): the pinhole's bearing is exact up to the camera's
     heading error, while the shipped GPS subnet's ``left_m`` was measured 7 degrees off
-    (docs/detector.md), so ``left_m`` is not used. A box cut by the top or bottom edge keeps
-    the network's range (its height says nothing).
+    (docs/detector.md), so its ``left_m`` is not an input. A box cut by the top or bottom edge
+    keeps the network's range (its height says nothing).
     """
-    del left_m  # see the docstring: the bearing comes from the box column
     cfg = model.config
     boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
     fwd_net = np.asarray(forward_m, np.float64)
@@ -379,4 +377,4 @@ def apply_offsets(
         return np.asarray(forward_m, np.float64), np.asarray(left_m, np.float64)
     if source == "size":
         return model.size_offsets(boxes, labels, width)
-    return fuse_offsets(model, boxes, labels, width, height, forward_m, left_m)
+    return fuse_offsets(model, boxes, labels, width, height, forward_m)

@@ -90,6 +90,14 @@ class FrameImages:
         return i, torch.from_numpy(img).permute(2, 0, 1).float().div_(255.0), None
 
 
+def sign_here_score(detections: pd.DataFrame) -> pd.Series:
+    """What ``score_threshold`` cuts: ``det_score x sign_score`` of a two-stage table (the
+    detector's and the classifier's "a sign is here"), ``score`` of a one-stage one."""
+    if "det_score" in detections.columns:
+        return detections["det_score"] * detections.get("sign_score", 1.0)
+    return detections["score"]
+
+
 def _identity(items):
     return items
 

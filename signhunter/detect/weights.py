@@ -60,26 +60,38 @@ def save_model(
     small); they are loaded back into float32 parameters.
     """
     import torch
-    from safetensors.torch import save
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     state = {}
     for k, v in model.state_dict().items():
         v = v.detach().cpu()
         if half and v.is_floating_point():
             v = v.to(torch.float16)
         state[k] = v.contiguous()
-    data = save(state, metadata={"format": FORMAT, "format_version": str(FORMAT_VERSION)})
-    atomic_write(out / WEIGHTS_FILE, lambda f: f.write(data))
+    return write_model_files(
+        out_dir, state, WEIGHTS_FILE, CONFIG_FILE, FORMAT, FORMAT_VERSION, model.config, provenance
+    )
+
+
+def write_model_files(
+    out_dir, state: dict, weights_name, config_name, fmt, version, config, provenance
+) -> Path:
+    """The writing half of :func:`read_config_doc`, shared by the detector and the classifier:
+    ``state`` as safetensors (``weights_name``) first, then the JSON (``config_name``: format,
+    version, signhunter version, ``config.to_dict()``, provenance), both atomic."""
+    from safetensors.torch import save
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    data = save(state, metadata={"format": fmt, "format_version": str(version)})
+    atomic_write(out / weights_name, lambda f: f.write(data))
     doc = {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
+        "format": fmt,
+        "format_version": version,
         "signhunter_version": __version__,
-        "config": model.config.to_dict(),
+        "config": config.to_dict(),
         "provenance": provenance or {},
     }
-    atomic_write_text(out / CONFIG_FILE, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    atomic_write_text(out / config_name, json.dumps(doc, indent=2, sort_keys=True) + "\n")
     return out
 
 

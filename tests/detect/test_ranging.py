@@ -52,21 +52,21 @@ def test_fusion_is_inverse_variance_in_log_range_with_the_column_bearing():
     box = np.array([project(20.0, -4.0)])
     cfg = RangeConfig(rel_sigma_network=0.1, rel_sigma_height=0.1)  # equal weights
     model = RangeModel({"A": FOCAL * SIGN_M}, FOCAL * SIGN_M, FOCAL, config=cfg)
-    fwd, left = ranging.fuse_offsets(model, box, ["A"], W, H, np.array([45.0]), np.array([0.0]))
+    fwd, left = ranging.fuse_offsets(model, box, ["A"], W, H, np.array([45.0]))
     # equal weights: the geometric mean of 20 (size) and 45 (network) is 30
     assert fwd[0] == pytest.approx(30.0)
     # the bearing is the box column's (left / forward = -4 / 20), not the network's (0)
     assert left[0] == pytest.approx(-4.0 / 20.0 * 30.0)
     # a network 3x as sure (sigma 1/3) weighs 9x: log Z = (log 20 + 9 log 45) / 10
     sure = replace(model, config=replace(cfg, rel_sigma_network=0.1 / 3))
-    fwd, _ = ranging.fuse_offsets(sure, box, ["A"], W, H, np.array([45.0]), np.array([0.0]))
+    fwd, _ = ranging.fuse_offsets(sure, box, ["A"], W, H, np.array([45.0]))
     assert fwd[0] == pytest.approx(np.exp((np.log(20.0) + 9 * np.log(45.0)) / 10))
 
 
 def test_a_box_cut_by_the_top_edge_keeps_the_network_range():
     model = RangeModel({"A": FOCAL * SIGN_M}, FOCAL * SIGN_M, FOCAL)
     box = np.array([[90.0, 0.0, 100.0, 10.0]])  # y1 = 0: its height is cut
-    fwd, left = ranging.fuse_offsets(model, box, ["A"], W, H, np.array([17.0]), np.array([2.0]))
+    fwd, left = ranging.fuse_offsets(model, box, ["A"], W, H, np.array([17.0]))
     assert fwd[0] == pytest.approx(17.0)
     assert left[0] == pytest.approx((W / 2 - 95.0) / FOCAL * 17.0)
 

@@ -107,3 +107,14 @@ def test_no_frames_gives_an_empty_table(tiny_model):
     empty = tables.empty_frame("frames")
     res = detect(empty, {}, tiny_model, ALL)
     assert res.n_frames == 0 and list(res.detections.columns) == tables.DETECTIONS.names
+
+
+def test_sign_here_score_is_what_the_threshold_cuts():
+    import pandas as pd
+
+    from signhunter.detect.stage import sign_here_score
+
+    two = pd.DataFrame({"score": [0.1], "det_score": [0.8], "sign_score": [0.5]})
+    one = pd.DataFrame({"score": [0.3]})
+    assert sign_here_score(two).tolist() == [0.8 * 0.5]
+    assert sign_here_score(one).tolist() == [0.3]
