@@ -5,6 +5,7 @@
 
 Makes the world (unless it exists), detects once with the shipped (or given) detector, then:
 - end to end (the default run: learned tracker, weighted condensing): TP, FN, FP, F1, error;
+- the sign filters (none: the paper's one sign per track; count; the learned confidence);
 - the four condensing methods on the learned tracker's tracks (the paper's comparison table);
 - the three trackers (learned, geometric, IoU): IDF1/MOTA/HOTA against the annotations and the
   end-to-end counts, on the detector's detections and on oracle detections (truth boxes with the
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from signhunter.condense.config import CondenseConfig
+from signhunter.condense.config import SIGN_FILTERS, CondenseConfig
 from signhunter.condense.stage import condense
 from signhunter.detect.config import DetectConfig
 from signhunter.detect.evaluation import evaluate_detections
@@ -138,13 +139,15 @@ def main() -> None:
         tracks, _ = track(d, cfg, load)
         return tracks, time.perf_counter() - t
 
-    def scores(tracks, method="weighted"):
-        signs = condense(tracks, CondenseConfig(method=method))
+    def scores(tracks, method="weighted", sign_filter=CondenseConfig().sign_filter):
+        signs = condense(tracks, CondenseConfig(method=method, sign_filter=sign_filter))
         return evaluate(signs, ann, ev, truth_segments)[0]
 
     # end to end and the condensing methods, on the learned tracker's tracks
     tracks, _ = run_tracker(dets, "learned")
     out["condense"] = {m: scores(tracks, m) for m in ("foi", "weighted", "triangulation", "mrf")}
+    # which condensed signs are kept: every one (the paper), by count, by learned confidence
+    out["sign_filters"] = {f: scores(tracks, sign_filter=f) for f in SIGN_FILTERS}
     # the trackers, on the detector's detections and on oracle detections
     oracle = apply_noise(ann, default_noise(), np.random.default_rng(0))
     out["trackers"] = {}
@@ -170,6 +173,10 @@ def main() -> None:
     print(HEADER.format("condensing (learned tracker)"))
     for m, r in out["condense"].items():
         print(_row(m, r))
+    print()
+    print(HEADER.format("sign filter (learned, weighted)"))
+    for f, r in out["sign_filters"].items():
+        print(_row(f, r))
     print()
     print(HEADER.format("tracker (weighted condensing)"))
     for k, r in out["trackers"].items():

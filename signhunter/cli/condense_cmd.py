@@ -49,10 +49,29 @@ def condense_command(
         help="Tracks of one label whose signs are this close (m) and never share a frame are "
         "one sign (0: off).",
     ),
+    sign_filter: str = typer.Option(
+        _D.sign_filter,
+        "--sign-filter",
+        help="Which signs to keep: confidence (the learned sign confidence at least "
+        "--min-confidence), count (--min-detections / --single-min-score) or none (one sign "
+        "per track, the paper).",
+    ),
+    confidence_model: str | None = typer.Option(
+        _D.confidence_model,
+        "--confidence-model",
+        help="The sign-confidence model (JSON, from `signhunter train confidence`); default: "
+        "the shipped one.",
+    ),
+    min_confidence: float | None = typer.Option(
+        _D.min_confidence,
+        "--min-confidence",
+        help="Keep signs of at least this confidence (default: the model's own threshold).",
+    ),
     min_detections: int = typer.Option(
         _D.min_detections,
         "--min-detections",
-        help="Drop a sign of fewer detections unless its mean score reaches --single-min-score.",
+        help="With --sign-filter count: drop a sign of fewer detections unless its mean score "
+        "reaches --single-min-score.",
     ),
     single_min_score: float = typer.Option(
         _D.single_min_score,
@@ -77,6 +96,9 @@ def condense_command(
         min_angle_deg=min_angle,
         max_range_m=max_range,
         stitch_radius_m=stitch_radius,
+        sign_filter=sign_filter,
+        confidence_model=confidence_model,
+        min_confidence=min_confidence,
         min_detections=min_detections,
         single_min_score=single_min_score,
     )
@@ -86,9 +108,20 @@ def condense_command(
     source = "<stdin>" if tracks == "-" else tracks
     df = read_table(tracks, "tracks")
     n_tracks = int(df["track_id"].nunique())
+    from signhunter.condense.confidence import load_confidence
+
+    model = load_confidence(confidence_model)  # a bad model file fails before any work
+    stats: dict = {}
     with progress(console, transient=True) as bar:
         task = bar.add_task(f"condense ({method})", total=n_tracks, info="")
-        signs = condense(df, config, progress=lambda n: bar.advance(task, n), source=source)
+        signs = condense(
+            df,
+            config,
+            progress=lambda n: bar.advance(task, n),
+            source=source,
+            confidence=model,
+            stats=stats,
+        )
     meta = {"stage": "condense", "config": asdict(config), "source": source}
     where = write_table(signs, dest, "signs", metadata=meta)
     falls = fallback_counts(signs)
@@ -100,6 +133,9 @@ def condense_command(
             + ", ".join(f"{n} {why}" for why, n in falls.items())
             + ")"
         )
+    dropped = stats.get("dropped", 0)
+    if dropped:
+        note += f"; {dropped} of {stats['signs']} dropped by the {sign_filter} filter"
     console.print(
         f"condense: {len(df)} detections in {n_tracks} tracks -> {len(signs)} signs "
         f"(method {method}{note}) -> {where}",

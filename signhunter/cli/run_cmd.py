@@ -39,6 +39,11 @@ def run_command(
     method: str = typer.Option(
         _D.condense.method, "--method", help="Condensing: foi, weighted, triangulation or mrf."
     ),
+    sign_filter: str = typer.Option(
+        _D.condense.sign_filter,
+        "--sign-filter",
+        help="Which signs to keep: confidence (learned), count or none (as `condense`).",
+    ),
     radius: float = typer.Option(
         _D.evaluate.radius_m, "--radius", help="A prediction within this many metres is a TP."
     ),
@@ -85,7 +90,7 @@ def run_command(
         track=replace(
             _D.track, method=tracker, model_dir=None if similarity is None else str(similarity)
         ),
-        condense=replace(_D.condense, method=method),
+        condense=replace(_D.condense, method=method, sign_filter=sign_filter),
         evaluate=EvaluateConfig(radius_m=radius, match_class=_D.evaluate.match_class),
         detector_dir=None if model is None else str(model),
     )

@@ -12,6 +12,7 @@ TRAIN_MODULES: tuple[str, ...] = (
     "train_similarity",
     "train_classifier",
     "train_range",
+    "train_confidence",
 )
 
 
@@ -19,7 +20,8 @@ def register(app: typer.Typer) -> None:
     if not TRAIN_MODULES:
         return  # no trainer works yet: the group stays out of --help
     train_app = typer.Typer(
-        help="Train the models (detector, crop classifier, size prior, similarity network).",
+        help="Train the models (detector, crop classifier, size prior, similarity network, sign "
+        "confidence).",
         no_args_is_help=True,
     )
     for name in TRAIN_MODULES:

@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from signhunter.errors import ConfigError
+from signhunter.errors import ConfigError, unknown_name
+
+SIGN_FILTERS = ("confidence", "count", "none")
 
 
 @dataclass(frozen=True)
@@ -23,8 +25,11 @@ class CondenseConfig:
     price is 1 - alpha - beta), the ICM sweep limit and the clustering distance.
     ``stitch_radius_m``: tracks of one label whose signs lie within this distance and that
     never share a frame are one sign, condensed together (``condense.stitch``; 0 turns it off).
-    ``min_detections``: a sign condensed from fewer detections is dropped unless its mean score
-    is at least ``single_min_score`` (one sighting of a doubtful box is mostly a look-alike).
+    ``sign_filter``: which signs are kept: ``confidence`` (those whose confidence, from the
+    logistic model of ``condense.confidence``, is at least ``min_confidence``; None: the
+    model's own threshold), ``count`` (those of at least ``min_detections`` detections, or
+    fewer with a mean score of at least ``single_min_score``) or ``none`` (every track is a
+    sign, as in the paper). ``confidence_model``: the model's JSON file (None: the shipped one).
     """
 
     method: str = "weighted"
@@ -32,6 +37,12 @@ class CondenseConfig:
     # defaults"): stitching 8 m and dropping single sightings under 0.5 took the end-to-end F1
     # there from 0.70 to 0.77 (geometric tracker; learned 0.66 to 0.76)
     stitch_radius_m: float = 8.0
+    # count, not confidence: in a 6-fold cross-validation over 12 annotated segments no model
+    # was trained on, the learned confidence tied the count rule (F1 0.76-0.80 against 0.791;
+    # docs/condense.md), so the simpler rule stays the default and the confidence a column
+    sign_filter: str = "count"
+    confidence_model: str | None = None
+    min_confidence: float | None = None
     min_detections: int = 2
     single_min_score: float = 0.5
     weight_d0_m: float = 10.0
@@ -68,6 +79,14 @@ class CondenseConfig:
         if not (math.isfinite(self.stitch_radius_m) and self.stitch_radius_m >= 0):
             raise ConfigError(
                 f"condense: stitch_radius_m must be >= 0, got {self.stitch_radius_m!r}"
+            )
+        if self.sign_filter not in SIGN_FILTERS:
+            raise unknown_name("sign filter", self.sign_filter, SIGN_FILTERS)
+        if self.min_confidence is not None and not (
+            math.isfinite(self.min_confidence) and 0.0 <= self.min_confidence <= 1.0
+        ):
+            raise ConfigError(
+                f"condense: min_confidence must be in [0, 1], got {self.min_confidence!r}"
             )
         if self.min_detections < 1:
             raise ConfigError(f"condense: min_detections must be >= 1, got {self.min_detections}")

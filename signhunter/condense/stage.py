@@ -1,4 +1,5 @@
-"""The condense stage: a ``tracks`` table in, a ``signs`` table out (one sign per track)."""
+"""The condense stage: a ``tracks`` table in, a ``signs`` table out (a sign per stitched track,
+the doubtful ones dropped)."""
 
 from __future__ import annotations
 
@@ -8,13 +9,14 @@ import numpy as np
 import pandas as pd
 
 from signhunter.condense.base import Track, get_condenser
+from signhunter.condense.confidence import ConfidenceModel, load_confidence, sign_features
 from signhunter.condense.config import CondenseConfig
 from signhunter.errors import InputError
 from signhunter.geo import haversine_m
 from signhunter.tables import SIGNS, TRACKS, empty_frame, to_arrow, to_pandas
 
 # beyond the declared ``signs`` columns
-EXTRA_COLUMNS = ("max_score", "n_views", "spread_m", "fallback")
+EXTRA_COLUMNS = ("max_score", "n_views", "spread_m", "fallback", "confidence")
 
 
 def condense(
@@ -22,11 +24,53 @@ def condense(
     config: CondenseConfig | None = None,
     progress: Callable[[int], None] | None = None,
     source: str = "<tracks>",
+    confidence: ConfidenceModel | None = None,
+    stats: dict | None = None,
 ) -> pd.DataFrame:
-    """One sign per track of ``tracks`` (a DataFrame with the ``tracks`` columns).
+    """The signs of ``tracks`` (a DataFrame with the ``tracks`` columns): stitched, condensed,
+    scored and filtered as ``config`` says.
 
-    ``sign_id`` is the ``track_id``; ``score`` is the MEAN detection score of the track
-    (``max_score`` beside it); ``spread_m`` the RMS Haversine distance of the track's own
+    Each sign carries a ``confidence`` (:mod:`signhunter.condense.confidence`; ``confidence``
+    or else ``config.confidence_model`` or else the shipped model). ``config.sign_filter``
+    then keeps: ``confidence``, the signs at least ``config.min_confidence`` (None: the model's
+    own threshold); ``count``, the signs of at least ``min_detections`` detections or a mean
+    score of ``single_min_score``; ``none``, every sign (the paper: one sign per track).
+    Columns, order and errors as :func:`condense_all`. ``stats``, when given, is filled with
+    ``tracks``, ``signs`` (before the filter) and ``dropped`` (by it), for summaries.
+    """
+    config = config or CondenseConfig()
+    stitched, signs = condense_all(tracks, config, progress, source)
+    if stats is not None:
+        n_tracks = int(pd.unique(tracks["track_id"]).size) if len(tracks) else 0
+        stats.update({"tracks": n_tracks, "signs": len(signs), "dropped": 0})
+    if signs.empty:
+        return signs
+    model = confidence or load_confidence(config.confidence_model)
+    signs["confidence"] = model.predict(sign_features(stitched, signs)).astype(np.float32)
+    if config.sign_filter == "confidence":
+        cut = model.threshold if config.min_confidence is None else config.min_confidence
+        keep = signs["confidence"].to_numpy() >= cut
+    elif config.sign_filter == "count":
+        keep = (signs["n_detections"].to_numpy() >= config.min_detections) | (
+            signs["score"].to_numpy() >= config.single_min_score
+        )
+    else:
+        keep = np.ones(len(signs), dtype=bool)
+    if stats is not None:
+        stats["dropped"] = int((~keep).sum())
+    return signs[keep].reset_index(drop=True)
+
+
+def condense_all(
+    tracks: pd.DataFrame,
+    config: CondenseConfig | None = None,
+    progress: Callable[[int], None] | None = None,
+    source: str = "<tracks>",
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``(stitched tracks, signs)``: one sign per track after stitching, none dropped.
+
+    ``sign_id`` is the (stitched) ``track_id``; ``score`` is the MEAN detection score of the
+    track (``max_score`` beside it); ``spread_m`` the RMS Haversine distance of the track's own
     detection positions from the sign; ``n_views`` the number of distinct frames; ``fallback``
     the reason a geometric method fell back to the weighted average ("" when it did not).
     Rows are ordered by segment, first frame and sign id. ``progress(n)`` is called after each
@@ -37,7 +81,7 @@ def condense(
     method = get_condenser(config.method)
     tracks = to_pandas(to_arrow(tracks, TRACKS, source))
     if tracks.empty:
-        return _empty_signs()
+        return tracks, _empty_signs()
     from signhunter.condense.stitch import stitch_tracks
 
     tracks, _ = stitch_tracks(tracks, config)
@@ -51,10 +95,6 @@ def condense(
                 source,
             )
         track = Track.from_frame(int(track_id), str(segments[0]), group)
-        if len(track) < config.min_detections and track.score.mean() < config.single_min_score:
-            if progress is not None:
-                progress(1)
-            continue  # too few sightings of too doubtful a box (CondenseConfig)
         est = method.estimate(track, config)
         spread = haversine_m(track.lat, track.lon, est.lat, est.lon)
         rows.append(
@@ -77,11 +117,9 @@ def condense(
         )
         if progress is not None:
             progress(1)
-    if not rows:
-        return _empty_signs()
     out = pd.DataFrame(rows).sort_values(["segment", "first_frame", "sign_id"], kind="stable")
     out = out.reset_index(drop=True)
-    return out.astype(
+    out = out.astype(
         {
             "sign_id": np.int64,
             "score": np.float32,
@@ -92,6 +130,7 @@ def condense(
             "n_views": np.int32,
         }
     )
+    return tracks, out
 
 
 def _empty_signs() -> pd.DataFrame:
@@ -100,6 +139,7 @@ def _empty_signs() -> pd.DataFrame:
     out["n_views"] = pd.Series(dtype=np.int32)
     out["spread_m"] = pd.Series(dtype=np.float64)
     out["fallback"] = pd.Series(dtype=object)
+    out["confidence"] = pd.Series(dtype=np.float32)
     return out
 
 

@@ -76,15 +76,22 @@ def test_doubtful_single_sightings_are_dropped(make_track):
                        first_detection_id=2),
         ]
     )  # fmt: skip
-    cfg = CondenseConfig(min_detections=2, single_min_score=0.6)
+    cfg = CondenseConfig(sign_filter="count", min_detections=2, single_min_score=0.6)
     assert sorted(condense(tracks, cfg)["sign_id"]) == [2, 3]
-    assert len(condense(tracks, CondenseConfig(min_detections=2, single_min_score=1.0))) == 1
+    strict = CondenseConfig(min_detections=2, single_min_score=1.0)
+    assert len(condense(tracks, strict)) == 1
+    assert len(condense(tracks, CondenseConfig(sign_filter="none"))) == 3  # the paper
     assert condense(tracks.iloc[:1], cfg).empty  # every sign dropped: an empty table
 
 
 @pytest.mark.parametrize(
     "field, value",
-    [("stitch_radius_m", -1.0), ("min_detections", 0), ("single_min_score", 1.5)],
+    [
+        ("stitch_radius_m", -1.0),
+        ("min_detections", 0),
+        ("single_min_score", 1.5),
+        ("min_confidence", 1.5),
+    ],
 )
 def test_bad_settings_are_named(field, value):
     with pytest.raises(ConfigError, match=field):

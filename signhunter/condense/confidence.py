@@ -1,0 +1,308 @@
+"""How likely a condensed sign is a real sign: a logistic model over what its track says.
+
+Beyond the paper. Its pipeline keeps one sign per track, so every false detection the tracker
+turns into a track, and every fragment of a sign's track, is a false positive on the map. At
+one frame a second many true signs are seen once or twice too (on a highway a sign is in view
+for two frames), so no cut on the number of detections separates the two (docs/condense.md
+has the figures). What does separate them is several weak cues together: how many detections,
+how sure each was, how large the sign grew in the frame, how close the camera came, whether
+another sign lies right beside it (a fragment of that one's track), whether the track was cut
+short by the end of the segment. A logistic regression weighs them; it is fitted on condensed
+signs labelled true or false by matching against annotated segments that no other model was
+trained on (``signhunter train confidence``), and stored as JSON (no pickles).
+
+Input contract of :func:`sign_features`: the tracks table after stitching (``track_id`` is the
+sign's id) and the signs condensed from it, *before* any sign is dropped (the nearest-sign cue
+looks at all of them). Every feature is finite for every sign.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from signhunter.errors import ConfigError, ModelError
+from signhunter.geo import haversine_m
+
+FORMAT = "signhunter-sign-confidence"
+FORMAT_VERSION = 1
+NEAREST_CAP_M = 100.0  # a sign with no other within this is "alone"; log-distance capped
+
+# name -> what it measures (the order is the shipped model's)
+FEATURES: dict[str, str] = {
+    "log_detections": "log of the number of detections in the sign's track",
+    "mean_score": "mean detection score",
+    "max_score": "highest detection score",
+    "log_max_height_px": "log of the tallest box of the track (pixels)",
+    "log_min_range_m": "log of the closest predicted camera-to-sign range (metres, at least 1)",
+    "log_nearest_m": "log of the distance to the nearest other sign of the segment (0.5-100 m)",
+    "at_segment_end": "1 when the track reaches the segment's first or last frame, else 0",
+}
+
+
+def default_confidence_path() -> Path:
+    """The shipped default: ``signhunter/weights/condense/confidence.json``."""
+    return Path(__file__).resolve().parent.parent / "weights" / "condense" / "confidence.json"
+
+
+def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
+    """One row per sign of ``signs`` (same order), one column per name of :data:`FEATURES`.
+
+    ``tracks``: the stitched tracks (``track_id`` = ``sign_id``), with the ``tracks`` columns;
+    ``signs``: every sign condensed from them (module docstring).
+    """
+    if signs.empty:
+        return pd.DataFrame({name: pd.Series(dtype=np.float64) for name in FEATURES})
+    t = tracks.assign(
+        _h=(tracks["y2"] - tracks["y1"]).astype(np.float64),
+        _r=np.hypot(tracks["forward_m"], tracks["left_m"]).astype(np.float64),
+    )
+    g = t.groupby("track_id", sort=False)
+    per = pd.DataFrame(
+        {
+            "n": g.size(),
+            "mean_score": g["score"].mean(),
+            "max_score": g["score"].max(),
+            "h": g["_h"].max(),
+            "r": g["_r"].min(),
+        }
+    )
+    ends = t.groupby("segment", sort=False)["frame"].agg(["min", "max"])
+    ids = signs["sign_id"].to_numpy(np.int64)
+    per = per.reindex(ids)
+    if per["n"].isna().any():
+        missing = ids[per["n"].isna().to_numpy()][:3].tolist()
+        raise ValueError(f"signs {missing} have no detections in the tracks table")
+    seg = signs["segment"].astype(str).to_numpy()
+    first = ends.reindex(seg)["min"].to_numpy()
+    last = ends.reindex(seg)["max"].to_numpy()
+    at_end = (signs["first_frame"].to_numpy() <= first) | (signs["last_frame"].to_numpy() >= last)
+    out = pd.DataFrame(
+        {
+            "log_detections": np.log(per["n"].to_numpy(np.float64)),
+            "mean_score": per["mean_score"].to_numpy(np.float64),
+            "max_score": per["max_score"].to_numpy(np.float64),
+            "log_max_height_px": np.log(np.maximum(per["h"].to_numpy(np.float64), 1.0)),
+            "log_min_range_m": np.log(np.maximum(per["r"].to_numpy(np.float64), 1.0)),
+            "log_nearest_m": np.log(np.clip(_nearest_m(signs), 0.5, NEAREST_CAP_M)),
+            "at_segment_end": at_end.astype(np.float64),
+        }
+    )
+    return out[list(FEATURES)]
+
+
+def _nearest_m(signs: pd.DataFrame) -> np.ndarray:
+    """Distance from each sign to the nearest other sign of its segment (the cap when alone)."""
+    out = np.full(len(signs), NEAREST_CAP_M)
+    lat = signs["lat"].to_numpy(np.float64)
+    lon = signs["lon"].to_numpy(np.float64)
+    for _, idx in signs.groupby("segment", sort=False).indices.items():
+        if len(idx) < 2:
+            continue
+        d = haversine_m(lat[idx, None], lon[idx, None], lat[None, idx], lon[None, idx])
+        np.fill_diagonal(d, np.inf)
+        out[idx] = d.min(axis=1)
+    return out
+
+
+@dataclass(frozen=True)
+class ConfidenceModel:
+    """``p = 1 / (1 + exp(-(bias + sum_i weights_i * (x_i - mean_i) / scale_i)))``.
+
+    ``features``: names from :data:`FEATURES`, in the order of ``mean``, ``scale`` and
+    ``weights``. ``threshold``: the confidence condense keeps a sign at by default (the one
+    that gave the best F1 where the model was fitted). ``provenance``: free JSON (the training
+    command, the data, the in-sample figures).
+    """
+
+    features: tuple[str, ...]
+    mean: tuple[float, ...]
+    scale: tuple[float, ...]
+    weights: tuple[float, ...]
+    bias: float
+    threshold: float = 0.5
+    provenance: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        unknown = [f for f in self.features if f not in FEATURES]
+        if unknown:
+            raise ConfigError(
+                f"confidence model: unknown feature {unknown[0]!r}: expected one of "
+                + ", ".join(FEATURES)
+            )
+        n = len(self.features)
+        if n == 0:
+            raise ConfigError("confidence model: no features")
+        for name in ("mean", "scale", "weights"):
+            values = getattr(self, name)
+            if len(values) != n:
+                raise ConfigError(
+                    f"confidence model: {name} has {len(values)} values, expected {n} "
+                    "(one per feature)"
+                )
+            if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+                raise ConfigError(f"confidence model: {name} holds a value that is not finite")
+        if any(s <= 0 for s in self.scale):
+            raise ConfigError("confidence model: every scale must be > 0")
+        if not (isinstance(self.bias, (int, float)) and math.isfinite(self.bias)):
+            raise ConfigError(f"confidence model: bias must be finite, got {self.bias!r}")
+        if not 0.0 <= self.threshold <= 1.0:
+            raise ConfigError(
+                f"confidence model: threshold must be in [0, 1], got {self.threshold!r}"
+            )
+
+    def predict(self, features: pd.DataFrame) -> np.ndarray:
+        """The confidence of each row of ``features`` (columns named as :attr:`features`)."""
+        missing = [f for f in self.features if f not in features.columns]
+        if missing:
+            raise ValueError(f"features table lacks {', '.join(missing)}")
+        x = features[list(self.features)].to_numpy(np.float64)
+        z = (x - np.asarray(self.mean)) / np.asarray(self.scale)
+        return _sigmoid(self.bias + z @ np.asarray(self.weights))
+
+    def to_dict(self) -> dict:
+        doc = asdict(self)
+        provenance = doc.pop("provenance")
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "model": {k: list(v) if isinstance(v, tuple) else v for k, v in doc.items()},
+            "provenance": provenance,
+        }
+
+    @classmethod
+    def from_dict(cls, doc: dict, source: str | Path = "<confidence model>") -> ConfidenceModel:
+        """Build from :meth:`to_dict`'s document; a one-line :class:`ModelError` naming
+        ``source`` for anything else."""
+        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+            raise ModelError(f"not a signhunter sign-confidence model (format {FORMAT!r})", source)
+        if doc.get("format_version") != FORMAT_VERSION:
+            raise ModelError(
+                f"format version {doc.get('format_version')!r}; this signhunter reads "
+                f"version {FORMAT_VERSION}",
+                source,
+            )
+        body = doc.get("model")
+        if not isinstance(body, dict):
+            raise ModelError("no 'model' object", source)
+        try:
+            return cls(
+                features=tuple(body["features"]),
+                mean=tuple(float(v) for v in body["mean"]),
+                scale=tuple(float(v) for v in body["scale"]),
+                weights=tuple(float(v) for v in body["weights"]),
+                bias=float(body["bias"]),
+                threshold=float(body.get("threshold", 0.5)),
+                provenance=dict(doc.get("provenance") or {}),
+            )
+        except KeyError as err:
+            raise ModelError(f"the model lacks {err.args[0]!r}", source) from None
+        except (TypeError, ValueError, ConfigError) as err:
+            raise ModelError(str(err), source) from None
+
+
+def _sigmoid(z: np.ndarray) -> np.ndarray:
+    return np.exp(-np.logaddexp(0.0, -z))
+
+
+def fit_confidence(
+    features: pd.DataFrame,
+    is_true: np.ndarray,
+    n_truth: int,
+    l2: float = 1.0,
+    names: Sequence[str] | None = None,
+    provenance: dict | None = None,
+) -> ConfidenceModel:
+    """Fit the logistic model to signs labelled true (``is_true``) or false, and choose its
+    threshold: the confidence that maximises F1 over these signs, given that ``n_truth`` truth
+    signs exist (so a dropped true sign costs recall).
+
+    ``l2``: the ridge penalty on the standardised weights (not on the bias); deterministic
+    (L-BFGS from zero). Raises ValueError with fewer than two signs of either kind.
+    """
+    from scipy.optimize import minimize
+
+    names = tuple(names or FEATURES)
+    y = np.asarray(is_true, dtype=np.float64)
+    if len(y) != len(features):
+        raise ValueError(f"{len(features)} feature rows but {len(y)} labels")
+    if (y == 1).sum() < 2 or (y == 0).sum() < 2:
+        raise ValueError(
+            f"need at least two true and two false signs to fit, got {int((y == 1).sum())} "
+            f"true and {int((y == 0).sum())} false"
+        )
+    x = features[list(names)].to_numpy(np.float64)
+    if not np.isfinite(x).all():
+        raise ValueError("a feature value is not finite")
+    mean = x.mean(axis=0)
+    scale = x.std(axis=0)
+    scale[scale <= 1e-12] = 1.0  # a constant feature: its weight stays ~0 under the penalty
+    z = (x - mean) / scale
+
+    def loss(w: np.ndarray) -> tuple[float, np.ndarray]:
+        s = w[0] + z @ w[1:]
+        p = _sigmoid(s)
+        value = np.sum(np.logaddexp(0.0, s) - y * s) + 0.5 * l2 * np.sum(w[1:] ** 2)
+        grad = np.concatenate([[np.sum(p - y)], z.T @ (p - y) + l2 * w[1:]])
+        return float(value), grad
+
+    w = minimize(loss, np.zeros(len(names) + 1), jac=True, method="L-BFGS-B").x
+    model = ConfidenceModel(
+        features=names,
+        mean=tuple(map(float, mean)),
+        scale=tuple(map(float, scale)),
+        weights=tuple(map(float, w[1:])),
+        bias=float(w[0]),
+    )
+    p = model.predict(features)
+    threshold, _ = best_threshold(p, y.astype(bool), n_truth)
+    return replace(model, threshold=threshold, provenance=provenance or {})
+
+
+def best_threshold(p: np.ndarray, is_true: np.ndarray, n_truth: int) -> tuple[float, float]:
+    """``(threshold, F1)``: keeping the signs with ``p >= threshold``, the best F1 against
+    ``n_truth`` truth signs (``is_true``: which signs match one). Ties: the lower threshold
+    (keep more). Thresholds are midpoints between sorted distinct confidences, rounded to 3
+    decimals so the stored value reads cleanly."""
+    p = np.asarray(p, np.float64)
+    t = np.asarray(is_true, bool)
+    best = (0.0, -1.0)
+    levels = np.unique(np.round(p, 3))
+    cands = np.concatenate([[0.0], (levels[:-1] + levels[1:]) / 2]) if len(levels) else [0.0]
+    for c in cands:
+        keep = p >= c
+        tp = int((keep & t).sum())
+        fp = int((keep & ~t).sum())
+        denom = 2 * tp + fp + (n_truth - tp)
+        f1 = 2 * tp / denom if denom else 0.0
+        if f1 > best[1] + 1e-12:
+            best = (round(float(c), 3), f1)
+    return best
+
+
+def save_confidence(model: ConfidenceModel, path: str | Path) -> Path:
+    """Write the model's JSON atomically."""
+    from signhunter.tables import atomic_write_text
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(model.to_dict(), indent=1, sort_keys=True) + "\n")
+    return path
+
+
+def load_confidence(path: str | Path | None = None) -> ConfidenceModel:
+    """The model at ``path`` (None: the shipped default); a one-line ModelError otherwise."""
+    path = Path(path) if path is not None else default_confidence_path()
+    if not path.is_file():
+        raise ModelError("no such sign-confidence model file", path)
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError) as err:
+        raise ModelError(f"not valid JSON ({str(err).splitlines()[0]})", path) from None
+    return ConfidenceModel.from_dict(doc, path)

@@ -1,0 +1,104 @@
+"""Fitting the sign-confidence model: condensed signs labelled by matching them to the truth.
+
+Algorithms only (tables in, arrays out); ``signhunter train confidence`` reads the files. A sign
+is labelled true when it claims a truth sign in a greedy matching that goes from the strongest
+sign to the weakest (most detections first, then the higher mean score): each takes the nearest
+truth sign within ``radius_m`` that no stronger sign took (class-agnostic, as the end-to-end F1
+is scored). Why not the evaluation's optimal matching: where two signs of a map lie near one
+truth sign (a sign's track broken in two, a look-alike beside it) that matching pairs the
+*nearer* one, which is as often the weak fragment as the strong track; labelled so, the model
+learns to keep fragments (a sign beside another looked more likely true, not less). The greedy
+rule labels the fragment false and the track true, which is what the filter must do.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pandas as pd
+
+from signhunter.condense.confidence import ConfidenceModel, fit_confidence, sign_features
+from signhunter.condense.config import CondenseConfig
+from signhunter.condense.stage import condense_all
+from signhunter.evaluate.config import EvaluateConfig
+from signhunter.evaluate.matching import distance_matrix
+from signhunter.evaluate.truth import truth_signs
+
+
+@dataclass(frozen=True)
+class LabelledSigns:
+    """Every sign condensed from one tracks table: features, labels, and the truth's size."""
+
+    features: pd.DataFrame
+    is_true: np.ndarray
+    n_truth: int
+
+    @property
+    def n_true(self) -> int:
+        return int(self.is_true.sum())
+
+
+def labelled_signs(
+    tracks: pd.DataFrame,
+    annotations: pd.DataFrame,
+    config: CondenseConfig | None = None,
+    radius_m: float = 15.0,
+    truth_segments: Iterable[str] | None = None,
+    source: str = "<tracks>",
+) -> LabelledSigns:
+    """Condense ``tracks`` as ``config`` says (no sign dropped), match against the truth signs
+    of ``annotations`` within ``radius_m``, and return the features and labels.
+
+    Only the segments of the truth are used (``truth_segments``, default those of
+    ``annotations``): a sign of an unannotated segment says nothing.
+    """
+    config = replace(config or CondenseConfig(), sign_filter="none")
+    covered = set(map(str, annotations["segment"]))
+    if truth_segments is not None:
+        covered |= set(map(str, truth_segments))
+    tracks = tracks[tracks["segment"].astype(str).isin(covered)]
+    stitched, signs = condense_all(tracks, config, source=source)
+    EvaluateConfig(radius_m=radius_m)  # a radius that is not a positive number fails here
+    truth = truth_signs(annotations)
+    truth = truth[truth["segment"].astype(str).isin(covered)]
+    is_true = strongest_first_labels(signs, truth, radius_m)
+    return LabelledSigns(sign_features(stitched, signs), is_true, len(truth))
+
+
+def strongest_first_labels(signs: pd.DataFrame, truth: pd.DataFrame, radius_m: float) -> np.ndarray:
+    """Per sign of ``signs`` (same order): does it claim a truth sign of ``truth`` (from
+    :func:`truth_signs`) in the strongest-first greedy matching (module docstring)?"""
+    out = np.zeros(len(signs), dtype=bool)
+    if signs.empty or truth.empty:
+        return out
+    t_groups = {str(k): g for k, g in truth.groupby("segment", sort=False)}
+    for seg, group in signs.groupby("segment", sort=False):
+        t = t_groups.get(str(seg))
+        if t is None:
+            continue
+        order = group.sort_values(
+            ["n_detections", "score", "sign_id"], ascending=[False, False, True], kind="stable"
+        )
+        dist = distance_matrix(order, t)
+        used = np.zeros(len(t), dtype=bool)
+        for row, index in zip(dist, order.index, strict=True):
+            cand = np.where(used | (row > radius_m), np.inf, row)
+            j = int(np.argmin(cand))
+            if np.isfinite(cand[j]):
+                used[j] = True
+                out[signs.index.get_loc(index)] = True
+    return out
+
+
+def train_confidence(
+    sets: Sequence[LabelledSigns], l2: float = 1.0, provenance: dict | None = None
+) -> ConfidenceModel:
+    """One model over the signs of every set (pooled; the threshold maximises the pooled F1)."""
+    if not sets:
+        raise ValueError("no labelled signs to fit the confidence model on")
+    features = pd.concat([s.features for s in sets], ignore_index=True)
+    is_true = np.concatenate([s.is_true for s in sets])
+    n_truth = sum(s.n_truth for s in sets)
+    return fit_confidence(features, is_true, n_truth, l2=l2, provenance=provenance)
