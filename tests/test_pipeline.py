@@ -114,3 +114,11 @@ def test_run_with_an_unknown_method_fails_before_detecting(world, tmp_path):
     )
     assert r.exit_code != 0 and "expected one of" in r.output
     assert not (tmp_path / "r" / "detections.parquet").exists()
+
+
+def test_run_with_an_unknown_sign_filter_fails_before_detecting(world, tmp_path):
+    r = CliRunner().invoke(
+        build_app(), ["run", str(world), "-o", str(tmp_path / "r"), "--sign-filter", "best"]
+    )
+    assert r.exit_code != 0 and "unknown sign filter 'best': expected one of" in r.output
+    assert not (tmp_path / "r" / "detections.parquet").exists()

@@ -1,4 +1,5 @@
-"""Condense: one geolocated sign per track (FOI, weighted average, triangulation, MRF).
+"""Condense: one geolocated sign per stitched track (FOI, weighted average, triangulation, MRF),
+each with a learned confidence, the doubtful ones dropped (by count, by confidence, or none).
 
 Public API: :func:`signhunter.condense.stage.condense`, :class:`CondenseConfig`,
 :func:`signhunter.condense.base.get_condenser`.

@@ -37,10 +37,10 @@ class CondenseConfig:
     # defaults"): stitching 8 m and dropping single sightings under 0.5 took the end-to-end F1
     # there from 0.70 to 0.77 (geometric tracker; learned 0.66 to 0.76)
     stitch_radius_m: float = 8.0
-    # count, not confidence: in a 6-fold cross-validation over 12 annotated segments no model
-    # was trained on, the learned confidence tied the count rule (F1 0.76-0.80 against 0.791;
-    # docs/condense.md), so the simpler rule stays the default and the confidence a column
-    sign_filter: str = "count"
+    # confidence, not count: cross-validated by segment over 12 annotated segments no model was
+    # trained on, with the shipped detector, the learned confidence at its own threshold gave
+    # F1 0.819 against the count rule's 0.791 (docs/condense.md, benchmarks/sign_filters.py)
+    sign_filter: str = "confidence"
     confidence_model: str | None = None
     min_confidence: float | None = None
     min_detections: int = 2

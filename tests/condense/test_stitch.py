@@ -78,7 +78,7 @@ def test_doubtful_single_sightings_are_dropped(make_track):
     )  # fmt: skip
     cfg = CondenseConfig(sign_filter="count", min_detections=2, single_min_score=0.6)
     assert sorted(condense(tracks, cfg)["sign_id"]) == [2, 3]
-    strict = CondenseConfig(min_detections=2, single_min_score=1.0)
+    strict = CondenseConfig(sign_filter="count", min_detections=2, single_min_score=1.0)
     assert len(condense(tracks, strict)) == 1
     assert len(condense(tracks, CondenseConfig(sign_filter="none"))) == 3  # the paper
     assert condense(tracks.iloc[:1], cfg).empty  # every sign dropped: an empty table
