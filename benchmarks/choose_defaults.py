@@ -119,6 +119,7 @@ def main() -> None:
         help="Confidence cuts to try ('model': the model's own threshold).",
     )
     ap.add_argument("--confidence-model", help="Sign-confidence JSON (default: the shipped one).")
+    ap.add_argument("--similarity", help="Similarity network folder (default: the shipped one).")
     ap.add_argument("--radius", type=float, default=15.0)
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
@@ -143,7 +144,8 @@ def main() -> None:
         dets.attrs["signhunter"] = {"segments": roots}
         dets = with_image_sizes(dets, roots, None)
         for method in args.trackers:
-            tracks, _ = track(dets, replace(TrackConfig(), method=method), load)
+            cfg_t = replace(TrackConfig(), method=method, model_dir=args.similarity)
+            tracks, _ = track(dets, cfg_t, load)
             for cfg in grid(args):
                 signs = condense(tracks, cfg)
                 m, matches = evaluate(signs, ann, ev, names)
