@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from signhunter import __version__
 from signhunter.errors import ModelError
 from signhunter.tables import atomic_write, atomic_write_text
 
@@ -101,3 +102,24 @@ def load_into(module, state: dict, directory: str | Path) -> None:
         raise ModelError(
             f"weights do not fit the configured network ({first})", directory
         ) from None
+
+
+def check_format(doc, fmt: str, version: int, source, kind: str, label: str) -> dict:
+    """``doc`` (a parsed JSON document) when it is a dict of ``format`` ``fmt`` at
+    ``format_version`` ``version``; else a one-line ModelError naming ``source``.
+
+    Shared by the JSON files that carry a ``format`` key (the detector's and the classifier's
+    configs, ``range.json``, the sign-confidence model). ``kind`` names the file's model in the
+    format error ("not a signhunter detector"), ``label`` in the version error ("model format
+    version 2").
+    """
+    if not isinstance(doc, dict) or doc.get("format") != fmt:
+        raise ModelError(f"not a signhunter {kind} (format is not {fmt!r})", source)
+    found = doc.get("format_version")
+    if found != version:
+        raise ModelError(
+            f"{label} format version {found!r}; this signhunter ({__version__}) reads "
+            f"version {version}",
+            source,
+        )
+    return doc

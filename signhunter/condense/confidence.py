@@ -29,6 +29,7 @@ import pandas as pd
 
 from signhunter.errors import ConfigError, ModelError
 from signhunter.geo import haversine_m
+from signhunter.modelio import check_format
 
 FORMAT = "signhunter-sign-confidence"
 FORMAT_VERSION = 1
@@ -180,14 +181,8 @@ class ConfidenceModel:
     def from_dict(cls, doc: dict, source: str | Path = "<confidence model>") -> ConfidenceModel:
         """Build from :meth:`to_dict`'s document; a one-line :class:`ModelError` naming
         ``source`` for anything else."""
-        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-            raise ModelError(f"not a signhunter sign-confidence model (format {FORMAT!r})", source)
-        if doc.get("format_version") != FORMAT_VERSION:
-            raise ModelError(
-                f"format version {doc.get('format_version')!r}; this signhunter reads "
-                f"version {FORMAT_VERSION}",
-                source,
-            )
+        kind = "sign-confidence model"
+        check_format(doc, FORMAT, FORMAT_VERSION, source, kind, kind)
         body = doc.get("model")
         if not isinstance(body, dict):
             raise ModelError("no 'model' object", source)

@@ -39,6 +39,7 @@ import pandas as pd
 
 from signhunter import __version__
 from signhunter.errors import ConfigError, ModelError
+from signhunter.modelio import check_format
 from signhunter.tables import atomic_write_text
 
 FORMAT = "signhunter-range-model"
@@ -313,14 +314,7 @@ def read_range_model(path: str | Path) -> RangeModel:
         raise ModelError("missing file", path) from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ModelError(f"not a JSON file ({err})", path) from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise ModelError(f"not a signhunter range model (expected format {FORMAT!r})", path)
-    if doc.get("format_version") != FORMAT_VERSION:
-        raise ModelError(
-            f"range model format version {doc.get('format_version')!r}; this signhunter "
-            f"reads version {FORMAT_VERSION}",
-            path,
-        )
+    check_format(doc, FORMAT, FORMAT_VERSION, path, "range model", "range model")
     try:
         m = dict(doc["model"])
         cfg_keys = {f for f in RangeConfig.__dataclass_fields__}

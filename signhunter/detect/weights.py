@@ -25,6 +25,7 @@ from pathlib import Path
 from signhunter import __version__
 from signhunter.detect.config import AGNOSTIC, DetectorConfig
 from signhunter.errors import ConfigError, ModelError
+from signhunter.modelio import check_format
 from signhunter.tables import atomic_write, atomic_write_text
 
 FORMAT = "signhunter-gps-retinanet"
@@ -131,14 +132,7 @@ def read_config_doc(folder: Path, name: str, fmt: str, version: int, config_cls,
     except (OSError, ValueError, UnicodeDecodeError) as err:
         raise ModelError(f"not valid JSON ({str(err).splitlines()[0]})", path) from None
     kind = "crop classifier" if what else "detector"
-    if not isinstance(doc, dict) or doc.get("format") != fmt:
-        raise ModelError(f"not a signhunter {kind} (format is not {fmt!r})", path)
-    if doc.get("format_version") != version:
-        raise ModelError(
-            f"{what or 'model '}format version {doc.get('format_version')!r}; this signhunter "
-            f"({__version__}) reads version {version}",
-            path,
-        )
+    check_format(doc, fmt, version, path, kind, what.strip() or "model")
     try:
         config = config_cls.from_dict(doc.get("config") or {})
     except (ConfigError, TypeError) as err:
