@@ -43,3 +43,25 @@ def assign(cost, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
     rows, cols = linear_sum_assignment(work)
     keep = allowed[rows, cols]
     return rows[keep].astype(np.int64), cols[keep].astype(np.int64)
+
+
+def greedy_pairs(score, minimum: float) -> list[tuple[int, int]]:
+    """Greedy one-to-one pairing: each row in order takes the unused column of its highest
+    ``score``, if that score is at least ``minimum``. ``[(row, col), ...]``.
+
+    The rule of COCO's matching (rows = detections by confidence, score = IoU) and of the
+    sign-confidence labels (rows = signs by strength, score = minus the distance). Unlike
+    :func:`assign` an early row never yields a column to a later one: the order is the point.
+    """
+    score = np.asarray(score, dtype=np.float64)
+    used = np.zeros(score.shape[1] if score.ndim == 2 else 0, dtype=bool)
+    pairs = []
+    if not used.size:
+        return pairs
+    for i, row in enumerate(score):
+        cand = np.where(used, -np.inf, row)
+        j = int(np.argmax(cand))
+        if cand[j] >= minimum:
+            used[j] = True
+            pairs.append((i, j))
+    return pairs

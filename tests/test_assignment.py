@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.optimize import linear_sum_assignment
 
-from signhunter.assignment import assign
+from signhunter.assignment import assign, greedy_pairs
 
 
 def test_cost_over_cutoff_is_never_paired():
@@ -75,3 +75,16 @@ def test_matches_brute_force(cost):
     search(0, frozenset(), 0, 0.0)
     assert len(rows) == best[0]
     assert cost[rows, cols].sum() == pytest.approx(best[1], abs=1e-9)
+
+
+def test_greedy_pairs_let_the_earlier_row_choose():
+    # row 0 takes column 0 (0.9), so row 1, whose only good column was 0, gets column 1 only
+    # if it scores at least the minimum; the optimal pairing would have swapped them
+    score = [[0.9, 0.8], [0.85, 0.1]]
+    assert greedy_pairs(score, 0.5) == [(0, 0)]
+    assert greedy_pairs(score, 0.1) == [(0, 0), (1, 1)]
+    assert greedy_pairs(np.zeros((2, 0)), 0.0) == []
+    assert greedy_pairs(np.zeros((0, 3)), 0.0) == []
+    # minus a distance: nearest first, within a radius of 15 (-15 as the minimum)
+    dist = np.array([[3.0, 20.0], [4.0, 14.0]])
+    assert greedy_pairs(-dist, -15.0) == [(0, 0), (1, 1)]

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
+from signhunter.assignment import greedy_pairs
 from signhunter.condense.confidence import ConfidenceModel, fit_confidence, sign_features
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.stage import condense_all
@@ -81,14 +82,9 @@ def strongest_first_labels(signs: pd.DataFrame, truth: pd.DataFrame, radius_m: f
         order = group.sort_values(
             ["n_detections", "score", "sign_id"], ascending=[False, False, True], kind="stable"
         )
-        dist = distance_matrix(order, t)
-        used = np.zeros(len(t), dtype=bool)
-        for row, index in zip(dist, order.index, strict=True):
-            cand = np.where(used | (row > radius_m), np.inf, row)
-            j = int(np.argmin(cand))
-            if np.isfinite(cand[j]):
-                used[j] = True
-                out[signs.index.get_loc(index)] = True
+        # nearest first = highest minus-distance; within the radius = at least -radius
+        for i, _ in greedy_pairs(-distance_matrix(order, t), -radius_m):
+            out[signs.index.get_loc(order.index[i])] = True
     return out
 
 

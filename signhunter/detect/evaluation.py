@@ -22,6 +22,8 @@ import io
 import numpy as np
 import pandas as pd
 
+from signhunter.assignment import greedy_pairs
+
 IOU = 0.5
 
 
@@ -41,15 +43,7 @@ def greedy_matches(det_boxes: np.ndarray, truth_boxes: np.ndarray, iou_min: floa
     truth box it overlaps most, if that IoU is at least ``iou_min``. ``[(det, truth), ...]``
     as row positions."""
     iou = _iou(np.asarray(det_boxes, np.float64), np.asarray(truth_boxes, np.float64))
-    used = np.zeros(iou.shape[1], bool)
-    pairs = []
-    for i in range(iou.shape[0]):
-        cand = np.where(used, -1.0, iou[i])
-        j = int(np.argmax(cand)) if len(cand) else 0
-        if len(cand) and cand[j] >= iou_min:
-            used[j] = True
-            pairs.append((i, j))
-    return pairs
+    return greedy_pairs(iou, iou_min)
 
 
 def mean_average_precision(detections, annotations, frames) -> dict:
