@@ -41,16 +41,20 @@ def train_confidence_command(
     ),
 ) -> None:
     """Fit the logistic model of a sign's confidence (docs/condense.md) to the signs condensed
-    from annotated tracks, each labelled by the evaluation's matching, and choose the
-    threshold of best F1 over them."""
+    from annotated tracks, each labelled by a strongest-first matching to the truth, and
+    choose the threshold of best F1 over them."""
     params = dict(locals())
     from dataclasses import replace
 
     from rich.markup import escape
 
     from signhunter.cli.evaluate_cmd import load_truth
-    from signhunter.condense.confidence import best_threshold, save_confidence
-    from signhunter.condense.confidence_fit import labelled_signs, train_confidence
+    from signhunter.condense.confidence import save_confidence
+    from signhunter.condense.confidence_fit import (
+        labelled_signs,
+        train_confidence,
+        training_figures,
+    )
     from signhunter.errors import ConfigError, InputError
     from signhunter.evaluate.config import EvaluateConfig
     from signhunter.io.segments import read_survey
@@ -89,36 +93,12 @@ def train_confidence_command(
         model = train_confidence(sets, l2=l2, provenance=provenance)
     except ValueError as err:
         raise InputError(str(err), ", ".join(map(str, paths))) from None
-    import numpy as np
-    import pandas as pd
-
-    features = pd.concat([s.features for s in sets], ignore_index=True)
-    is_true = np.concatenate([s.is_true for s in sets])
-    n_truth = sum(s.n_truth for s in sets)
-    p = model.predict(features)
-    _, f1 = best_threshold(p, is_true, n_truth)
-    kept = p >= model.threshold
-    model.provenance.update(
-        {
-            "signs": int(len(is_true)),
-            "true_signs": int(is_true.sum()),
-            "truth_signs": int(n_truth),
-            "radius_m": radius,
-            "f1_all_signs": _f1(is_true, np.ones_like(kept), n_truth),
-            "f1_at_threshold": f1,
-            "kept": int(kept.sum()),
-        }
-    )
+    figures = training_figures(sets, model)
+    model.provenance.update({**figures, "radius_m": radius})
     where = save_confidence(model, out)
     console.print(
-        f"confidence model from {len(is_true)} signs ({int(is_true.sum())} true, {n_truth} "
-        f"truth signs): threshold {model.threshold:.3f}, F1 over these signs "
-        f"{model.provenance['f1_all_signs']:.3f} -> {f1:.3f} -> {escape(str(where))}"
+        f"confidence model from {figures['signs']} signs ({figures['true_signs']} true, "
+        f"{figures['truth_signs']} truth signs): threshold {model.threshold:.3f}, F1 over these "
+        f"signs {figures['f1_all_signs']:.3f} -> {figures['f1_at_threshold']:.3f} -> "
+        f"{escape(str(where))}"
     )
-
-
-def _f1(is_true, kept, n_truth: int) -> float:
-    tp = int((is_true & kept).sum())
-    fp = int((~is_true & kept).sum())
-    denom = 2 * tp + fp + (n_truth - tp)
-    return 2 * tp / denom if denom else 0.0

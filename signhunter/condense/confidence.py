@@ -271,14 +271,20 @@ def best_threshold(p: np.ndarray, is_true: np.ndarray, n_truth: int) -> tuple[fl
     levels = np.unique(np.round(p, 3))
     cands = np.concatenate([[0.0], (levels[:-1] + levels[1:]) / 2]) if len(levels) else [0.0]
     for c in cands:
-        keep = p >= c
-        tp = int((keep & t).sum())
-        fp = int((keep & ~t).sum())
-        denom = 2 * tp + fp + (n_truth - tp)
-        f1 = 2 * tp / denom if denom else 0.0
+        f1 = kept_f1(t, p >= c, n_truth)
         if f1 > best[1] + 1e-12:
             best = (round(float(c), 3), f1)
     return best
+
+
+def kept_f1(is_true: np.ndarray, keep: np.ndarray, n_truth: int) -> float:
+    """The F1 of keeping the signs where ``keep`` holds, ``is_true`` saying which signs match
+    one of ``n_truth`` truth signs (a dropped true sign is a miss)."""
+    is_true, keep = np.asarray(is_true, bool), np.asarray(keep, bool)
+    tp = int((keep & is_true).sum())
+    fp = int((keep & ~is_true).sum())
+    denom = 2 * tp + fp + (n_truth - tp)
+    return 2 * tp / denom if denom else 0.0
 
 
 def save_confidence(model: ConfidenceModel, path: str | Path) -> Path:

@@ -20,7 +20,12 @@ import numpy as np
 import pandas as pd
 
 from signhunter.assignment import greedy_pairs
-from signhunter.condense.confidence import ConfidenceModel, fit_confidence, sign_features
+from signhunter.condense.confidence import (
+    ConfidenceModel,
+    fit_confidence,
+    kept_f1,
+    sign_features,
+)
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.stage import condense_all
 from signhunter.evaluate.config import EvaluateConfig
@@ -94,7 +99,25 @@ def train_confidence(
     """One model over the signs of every set (pooled; the threshold maximises the pooled F1)."""
     if not sets:
         raise ValueError("no labelled signs to fit the confidence model on")
+    return fit_confidence(*pooled(sets), l2=l2, provenance=provenance)
+
+
+def pooled(sets: Sequence[LabelledSigns]) -> tuple[pd.DataFrame, np.ndarray, int]:
+    """``(features, is_true, n_truth)`` of every set together."""
     features = pd.concat([s.features for s in sets], ignore_index=True)
-    is_true = np.concatenate([s.is_true for s in sets])
-    n_truth = sum(s.n_truth for s in sets)
-    return fit_confidence(features, is_true, n_truth, l2=l2, provenance=provenance)
+    return features, np.concatenate([s.is_true for s in sets]), sum(s.n_truth for s in sets)
+
+
+def training_figures(sets: Sequence[LabelledSigns], model: ConfidenceModel) -> dict:
+    """What ``model`` does on the signs it was fitted to: their numbers, the F1 with every sign
+    kept and at the model's threshold, how many it keeps (for the model's provenance)."""
+    features, is_true, n_truth = pooled(sets)
+    kept = model.predict(features) >= model.threshold
+    return {
+        "signs": int(len(is_true)),
+        "true_signs": int(is_true.sum()),
+        "truth_signs": int(n_truth),
+        "f1_all_signs": kept_f1(is_true, np.ones_like(kept), n_truth),
+        "f1_at_threshold": kept_f1(is_true, kept, n_truth),
+        "kept": int(kept.sum()),
+    }
