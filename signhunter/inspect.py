@@ -64,6 +64,7 @@ class SurveySummary:
     problems_by_kind: tuple[tuple[str, int], ...]  # most first
     # each file named by a problem, in order, once: (path, its first message, its problem count)
     bad_files: tuple[tuple[str, str, int], ...]
+    frames_without_gps: int = 0  # box-only frames (photographs with boxes, no GPS)
 
     @property
     def ok(self) -> bool:
@@ -90,6 +91,10 @@ def summarise(survey: Survey, top_classes: int = 10) -> SurveySummary:
     """Summarise ``survey`` (see the module doc); ``top_classes`` bounds the class list."""
     frames, ann = survey.frames, survey.annotations
     extent = None
+    placed = frames[frames["camera_lat"].notna() & frames["camera_lon"].notna()]
+    unplaced = len(frames) - len(placed)
+    frames_with_gps = frames
+    frames = placed
     if len(frames):
         extent = Extent(
             float(frames["camera_lat"].min()),
@@ -103,6 +108,7 @@ def summarise(survey: Survey, top_classes: int = 10) -> SurveySummary:
         p5, med, p95 = np.percentile(gaps, [5, 50, 95])
         spacing = Spacing(len(gaps), float(med), float(p5), float(p95), float(gaps.max()))
 
+    frames = frames_with_gps
     sources = frames["heading_source"] if "heading_source" in frames else []
     side_col = "side_raw" if "side_raw" in ann else "side"
     sides = [s if s else "(none)" for s in ann[side_col]] if len(ann) else []
@@ -138,4 +144,5 @@ def summarise(survey: Survey, top_classes: int = 10) -> SurveySummary:
         problems=len(survey.problems),
         problems_by_kind=_counts(p.kind for p in survey.problems),
         bad_files=tuple((path, msg, n) for path, (msg, n) in files.items()),
+        frames_without_gps=unplaced,
     )

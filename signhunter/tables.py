@@ -34,11 +34,13 @@ METADATA_KEY = b"signhunter"
 
 @dataclass(frozen=True)
 class Column:
-    """One declared column. ``finite``: no NaN or infinity allowed (and no nulls)."""
+    """One declared column. ``finite``: no NaN or infinity allowed (and no nulls, unless
+    ``nullable``: then a value is finite or missing, e.g. the position of a box-only frame)."""
 
     name: str
     type: pa.DataType
     finite: bool = False
+    nullable: bool = False
 
 
 @dataclass(frozen=True)
@@ -62,8 +64,8 @@ class TableSchema:
         return TableSchema(name, self.columns + columns)
 
 
-def _c(name: str, type_: pa.DataType, finite: bool = False) -> Column:
-    return Column(name, type_, finite)
+def _c(name: str, type_: pa.DataType, finite: bool = False, nullable: bool = False) -> Column:
+    return Column(name, type_, finite, nullable)
 
 
 _STR, _I32, _I64, _F32, _F64, _BOOL = (
@@ -79,9 +81,10 @@ _FRAME_COLS = (
     _c("segment", _STR),
     _c("image", _STR),
     _c("frame", _I32),
-    _c("camera_lat", _F64, True),
-    _c("camera_lon", _F64, True),
-    _c("camera_heading", _F32, True),
+    # null for a box-only frame (a photograph without GPS: COCO, YOLO, VOC, GTSDB sets)
+    _c("camera_lat", _F64, True, True),
+    _c("camera_lon", _F64, True, True),
+    _c("camera_heading", _F32, True, True),
 )
 _BOX_COLS = tuple(_c(n, _F32, True) for n in ("x1", "y1", "x2", "y2"))
 
@@ -92,7 +95,12 @@ ANNOTATIONS = TableSchema(
     FRAMES.columns
     + (_c("sign_id", _STR), _c("label", _STR))
     + _BOX_COLS
-    + (_c("lat", _F64, True), _c("lon", _F64, True), _c("side", _STR), _c("assembly", _BOOL)),
+    + (
+        _c("lat", _F64, True, True),
+        _c("lon", _F64, True, True),
+        _c("side", _STR),
+        _c("assembly", _BOOL),
+    ),
 )
 
 DETECTIONS = TableSchema(
@@ -103,10 +111,11 @@ DETECTIONS = TableSchema(
     + (
         _c("label", _STR),
         _c("score", _F32, True),
-        _c("forward_m", _F32, True),
-        _c("left_m", _F32, True),
-        _c("lat", _F64, True),
-        _c("lon", _F64, True),
+        # null from `detect --boxes-only` (no camera pose): such a table cannot be tracked
+        _c("forward_m", _F32, True, True),
+        _c("left_m", _F32, True, True),
+        _c("lat", _F64, True, True),
+        _c("lon", _F64, True, True),
     ),
 )
 
@@ -249,12 +258,28 @@ def conform(table: pa.Table, kind: str | TableSchema, source: str = "<table>") -
 def _check_finite(data: pa.ChunkedArray, col: Column, schema: TableSchema, source: str) -> None:
     values = data.to_numpy(zero_copy_only=False)
     bad = ~np.isfinite(values.astype(np.float64, copy=False))
+    if col.nullable:
+        bad &= ~data.is_null().to_numpy(zero_copy_only=False)
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
         raise SchemaError(
             f"column {col.name!r} of the {schema.name!r} table: {int(bad.sum())} value(s) are "
             f"NaN, infinite or missing (first at row {row}: {values[row]!r}); "
-            "expected finite numbers",
+            + ("expected finite numbers or nulls" if col.nullable else "expected finite numbers"),
+            source,
+        )
+
+
+def require_positions(df: pd.DataFrame, stage: str, source: str = "<table>") -> None:
+    """SchemaError unless every row has ``lat, lon``: null positions (``detect --boxes-only``,
+    photographs without GPS) can be scored as boxes but not tracked or condensed."""
+    missing = df["lat"].isna() | df["lon"].isna()
+    if missing.any():
+        row = int(np.flatnonzero(missing.to_numpy())[0])
+        raise SchemaError(
+            f"columns 'lat', 'lon': {int(missing.sum())} row(s) have no position (null, first at "
+            f"row {row}: "
+            f"a 'detect --boxes-only' table?); {stage} needs positions",
             source,
         )
 

@@ -138,8 +138,20 @@ def test_int64_frame_is_accepted_and_range_checked(tmp_path):
         tables.read_table(path, "detections")
 
 
-@pytest.mark.parametrize("bad", [np.nan, np.inf])
-def test_nan_position_is_refused_on_write_and_read(tmp_path, bad):
+def test_a_nan_position_is_a_null_that_tracking_refuses(tmp_path):
+    from signhunter.track.stage import check_detections
+
+    df = detections()
+    df.loc[1, "lon"] = np.nan  # a missing position (detect --boxes-only) is written as null
+    tables.write_table(df, tmp_path / "x.parquet", "detections")
+    back = tables.read_table(tmp_path / "x.parquet", "detections")
+    assert back["lon"].isna().tolist() == [False, True] + [False] * (len(df) - 2)
+    with pytest.raises(SchemaError, match=r"1 row\(s\) have no position .*first at row 1"):
+        check_detections(back, "x.parquet")
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf])
+def test_infinite_position_is_refused_on_write_and_read(tmp_path, bad):
     df = detections()
     df.loc[1, "lon"] = bad
     with pytest.raises(SchemaError, match=r"column 'lon' .*first at row 1"):

@@ -84,3 +84,26 @@ def training_command(trainer: str, paths, params: dict) -> str:
         else:
             args += [flag, str(value)]
     return shlex.join(args)
+
+
+def read_sources(paths, weights=None):
+    """``(survey, sources)`` of a trainer's paths: each path is one data source (its segments,
+    its mixing weight from ``weights``, default 1), named by the path as given."""
+    from signhunter.errors import ConfigError
+    from signhunter.io.segments import find_segments, read_survey
+
+    weights = list(weights or [])
+    if weights and len(weights) != len(paths):
+        raise ConfigError(
+            f"--weight given {len(weights)} times for {len(paths)} paths: give one per path, "
+            "in order"
+        )
+    if any(w <= 0 for w in weights):
+        raise ConfigError(f"--weight {weights}: expected positive weights")
+    groups = [find_segments([p]) for p in paths]
+    survey = read_survey([seg for g in groups for seg in g])
+    sources = [
+        (str(p), [seg.name for seg in g], w)
+        for p, g, w in zip(paths, groups, weights or [1.0] * len(paths), strict=True)
+    ]
+    return survey, sources

@@ -30,7 +30,8 @@ def work_dir_for(out: str) -> Path | None:
 def detect_command(
     paths: list[Path] = typer.Argument(
         ...,
-        help="Segment folders (ARTS v2 or geotagged JPEGs), or folders holding them.",
+        help="Segment folders (ARTS v2 or geotagged JPEGs), or folders holding them; with "
+        "--boxes-only also photographs without GPS (a box-only set).",
         show_default=False,
     ),
     output: str | None = typer.Option(
@@ -67,6 +68,12 @@ def detect_command(
         "--resume/--no-resume",
         help="Reuse the parts of an interrupted run with the same input.",
     ),
+    boxes_only: bool = typer.Option(
+        False,
+        "--boxes-only",
+        help="Boxes, classes and scores only, with null offsets and positions: for photographs "
+        "without GPS (COCO, YOLO, VOC, GTSDB sets, plain photos).",
+    ),
 ) -> None:
     """Detect traffic signs in every frame: box, class, score, camera-frame offset and GPS."""
     from rich.markup import escape
@@ -88,14 +95,22 @@ def detect_command(
         chunk_frames=chunk,
         device=device,
         threads=threads,
+        boxes_only=boxes_only,
     ).validate()
     if threads:
         import torch
 
         torch.set_num_threads(threads)
     sources = find_segments(paths)
+    if not boxes_only and any(s.box_only for s in sources):
+        first = next(s for s in sources if s.box_only)
+        raise InputError(
+            f"a {first.kind} set has no camera positions: give --boxes-only to detect boxes "
+            "without positions",
+            first.path,
+        )
     model, info = load_model(model_dir, device=device)
-    survey = read_survey(sources)
+    survey = read_survey(sources, keep_unplaced=boxes_only)
     empty = [p for p in survey.problems if p.kind == "empty-segment"]
     for p in empty:
         console.print(f"[yellow]skipped segment[/] {escape(p.path)}: {escape(p.message)}")
@@ -130,6 +145,7 @@ def detect_command(
         "transform": transform,
         "offsets": result.offsets,
         "score_threshold": score_threshold,
+        "boxes_only": boxes_only,
         "skipped_images": [p for p, _ in result.skipped],
     }
     where = write_table(result.detections, out, "detections", metadata=metadata)
@@ -138,8 +154,12 @@ def detect_command(
     rate = result.n_frames / seconds if seconds > 0 else float("inf")
     console.print(
         f"{result.n_frames} frames, {len(result.detections)} detections "
-        f"({result.offsets} offsets), "
-        f"{len(result.skipped)} skipped images, {seconds:.1f} s ({rate:.2f} frames/s"
+        + (
+            "(boxes only: no offsets, no positions), "
+            if boxes_only
+            else f"({result.offsets} offsets), "
+        )
+        + f"{len(result.skipped)} skipped images, {seconds:.1f} s ({rate:.2f} frames/s"
         + (
             f"; {result.reused_chunks} parts reused from an interrupted run"
             if result.reused_chunks

@@ -108,6 +108,13 @@ def render(s, console) -> None:
             "GPS extent",
             f"lat {e.lat_min:.6f} .. {e.lat_max:.6f}, lon {e.lon_min:.6f} .. {e.lon_max:.6f}",
         )
+    if s.frames_without_gps:
+        t.add_row(
+            "positions",
+            "no GPS (box-only)"
+            if s.frames_without_gps == s.frames
+            else f"{s.frames_without_gps} of {s.frames} frames have no GPS (box-only)",
+        )
     if s.spacing is not None:
         sp = s.spacing
         t.add_row(

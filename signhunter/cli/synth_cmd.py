@@ -38,6 +38,12 @@ def synth_command(
     jpeg_quality: int = typer.Option(
         DEFAULTS.jpeg_quality, "--jpeg-quality", help="JPEG quality 1-100."
     ),
+    backgrounds: Path | None = typer.Option(
+        None,
+        "--backgrounds",
+        help="Draw the signs into these street photographs (a box-only set keeps its own signs "
+        "as boxes) with their lighting, blur, noise and JPEG, instead of the flat-shaded world.",
+    ),
     overwrite: bool = typer.Option(False, "--overwrite", help="Write into a non-empty folder."),
 ) -> None:
     """Write a synthetic survey: road segments in the ARTS v2 layout (XML + JPEG) that
@@ -56,7 +62,12 @@ def synth_command(
         height=height,
         environment=environment,
         jpeg_quality=jpeg_quality,
+        backgrounds=None if backgrounds is None else str(backgrounds),
     )
+    if backgrounds is not None:
+        from signhunter.synth.backgrounds import load_backgrounds
+
+        load_backgrounds(backgrounds)  # a bad folder is named before any work
     console = stderr_console()
     with progress(console) as bar:
         task = bar.add_task("synthesising", total=cfg.segments * cfg.years * cfg.frames, info="")

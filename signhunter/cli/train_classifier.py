@@ -7,7 +7,13 @@ from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, progress, stderr_console, training_command
+from signhunter.cli.common import (
+    handle_errors,
+    progress,
+    read_sources,
+    stderr_console,
+    training_command,
+)
 from signhunter.detect.config import ClassifierConfig, ClassifierTrainConfig
 
 _C = ClassifierConfig()
@@ -41,7 +47,8 @@ def detector_split(out: Path) -> dict:
             out,
         )
     tc = info.provenance.get("train_config") or {}
-    split = {k: tc[k] for k in ("seed", "test_fraction", "split_radius_m") if k in tc}
+    keys = ("seed", "test_fraction", "split_radius_m", "block_frames")
+    split = {k: tc[k] for k in keys if k in tc}
     if "test_segments" in info.provenance:
         split["test_segments"] = list(info.provenance["test_segments"])
     return split
@@ -103,7 +110,6 @@ def train_classifier_command(
     from rich.markup import escape
 
     from signhunter.detect.train_classifier import train_classifier
-    from signhunter.io.segments import read_survey
 
     console = stderr_console()
     split = detector_split(out)
@@ -116,6 +122,7 @@ def train_classifier_command(
         if test_fraction is not None
         else split.get("test_fraction", _T.test_fraction),
         split_radius_m=split.get("split_radius_m", _T.split_radius_m),
+        block_frames=split.get("block_frames", _T.block_frames),
         renders_per_class=renders_per_class,
         background=background,
         refine_boxes=refine_boxes,
@@ -127,7 +134,7 @@ def train_classifier_command(
 
     if threads:
         torch.set_num_threads(threads)
-    survey = read_survey(paths)
+    survey, sources = read_sources(paths)
     mined = None
     if negatives:
         import pandas as pd
@@ -158,6 +165,7 @@ def train_classifier_command(
             on_step=advance,
             command=command_line(paths, params),
             negatives=mined,
+            sources=sources,
         )
     acc = "-" if result.accuracy is None else f"{result.accuracy:.3f}"
     console.print(

@@ -4,9 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pandas as pd
 import typer
 
-from signhunter.cli.common import handle_errors, progress, stderr_console, training_command
+from signhunter.cli.common import (
+    handle_errors,
+    progress,
+    read_sources,
+    stderr_console,
+    training_command,
+)
 from signhunter.detect.config import DetectorConfig, TrainConfig
 
 _M = DetectorConfig()
@@ -51,7 +58,35 @@ def command_line(paths, params: dict) -> str:
 @handle_errors
 def train_detector_command(
     paths: list[Path] = typer.Argument(
-        ..., help="Training segments (ARTS v2 / synthetic).", show_default=False
+        ...,
+        help="Training data, one source each: ARTS v2 / synthetic segments (boxes and positions) "
+        "or box-only sets of photographs (GTSDB gt.txt; the GPS term is masked for them).",
+        show_default=False,
+    ),
+    weight: list[float] = typer.Option(
+        [],
+        "--weight",
+        help="Mixing weight of each source, in the order of the paths (default 1 each): a view "
+        "draws its source in proportion.",
+    ),
+    init: Path | None = typer.Option(
+        None, "--init", help="Start from the weights of this model folder (same architecture)."
+    ),
+    unboxed: list[Path] = typer.Option(
+        [],
+        "--unboxed",
+        help="Detections (a detections table) on the box-only training photographs: those "
+        "scoring at least --unboxed-score that overlap no box are signs the set does not box, "
+        "ignored by the loss instead of taught as background. May be added on resume.",
+    ),
+    unboxed_score: float = typer.Option(0.5, "--unboxed-score", help="Cut for --unboxed."),
+    box_scale: str = typer.Option(
+        "{:g}:{:g}".format(*_T.box_scale_range),
+        "--box-scale",
+        help="LOW:HIGH rescaling of box-only views (drawn log-uniformly).",
+    ),
+    block_frames: int = typer.Option(
+        _T.block_frames, "--block-frames", help="Box-only sets are split in blocks of this many."
     ),
     out: Path = typer.Option(..., "--out", help="Model folder to write (and resume from)."),
     preset: str = typer.Option(
@@ -108,7 +143,6 @@ def train_detector_command(
     params = dict(locals())  # every option as given: recorded as the exact command
     from signhunter.detect.config import preset as get_preset
     from signhunter.detect.train import train_detector
-    from signhunter.io.segments import read_survey
 
     console = stderr_console()
     overrides = {
@@ -138,7 +172,16 @@ def train_detector_command(
 
         raise unknown_name("class list", classes, ("data", "catalogue", "agnostic"))
     mc = get_preset(preset, **overrides)
+    try:
+        lo, hi = (float(v) for v in box_scale.split(":"))
+    except ValueError:
+        from signhunter.errors import ConfigError
+
+        raise ConfigError(f"--box-scale {box_scale!r}: expected LOW:HIGH, e.g. 0.6:1.6") from None
     tc = TrainConfig(
+        box_scale_range=(lo, hi),
+        block_frames=block_frames,
+        init=None if init is None else str(init),
         steps=steps,
         batch_size=batch_size,
         lr=lr if lr is not None else (PAPER_LR if preset == "paper" else _T.lr),
@@ -160,7 +203,18 @@ def train_detector_command(
         from signhunter.errors import ConfigError
 
         raise ConfigError("--device cuda: no CUDA GPU is visible to torch here")
-    survey = read_survey(paths)
+    from signhunter.detect.train import unboxed_regions
+
+    survey, sources = read_sources(paths, weight)
+    ignore = None
+    if unboxed:
+        from signhunter.tables import read_table
+
+        dets = pd.concat([read_table(p, "detections") for p in unboxed], ignore_index=True)
+        ignore = unboxed_regions(dets, survey.annotations, survey.frames, unboxed_score)
+        console.print(
+            f"{len(ignore)} unboxed signs ignored by the loss (from {len(dets)} detections)"
+        )
     with progress(console) as bar:
         task = bar.add_task("training", total=tc.steps, info="")
 
@@ -178,6 +232,8 @@ def train_detector_command(
             resume=resume,
             command=command_line(paths, params),
             on_step=advance,
+            sources=sources,
+            unboxed=ignore,
         )
     console.print(
         f"trained {result.steps} steps"

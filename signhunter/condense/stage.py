@@ -13,7 +13,7 @@ from signhunter.condense.confidence import ConfidenceModel, load_confidence, sig
 from signhunter.condense.config import CondenseConfig
 from signhunter.errors import InputError
 from signhunter.geo import haversine_m
-from signhunter.tables import SIGNS, TRACKS, empty_frame, to_arrow, to_pandas
+from signhunter.tables import SIGNS, TRACKS, empty_frame, require_positions, to_arrow, to_pandas
 
 # beyond the declared ``signs`` columns
 EXTRA_COLUMNS = ("max_score", "n_views", "spread_m", "fallback", "confidence")
@@ -80,6 +80,7 @@ def condense_all(
     config = config or CondenseConfig()
     method = get_condenser(config.method)
     tracks = to_pandas(to_arrow(tracks, TRACKS, source))
+    require_positions(tracks, "condense", source)
     if tracks.empty:
         return tracks, _empty_signs()
     from signhunter.condense.stitch import stitch_tracks

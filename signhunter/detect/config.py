@@ -168,6 +168,12 @@ class TrainConfig:
     seed: int = 0
     max_grad_norm: float = 10.0
     eval_frames: int = 200  # test frames scored at the end (mAP, GPS error)
+    # box-only sets (no GPS): their views are rescaled log-uniformly within this range (sizes
+    # vary; no metres to keep true), and they are split in blocks of consecutive images
+    # (neighbouring frames of one drive show the same place)
+    box_scale_range: tuple[float, float] = (0.6, 1.6)
+    block_frames: int = 50
+    init: str | None = None  # a model folder whose weights the run starts from
 
     def validate(self) -> TrainConfig:
         if self.steps < 1 or self.batch_size < 1:
@@ -176,6 +182,11 @@ class TrainConfig:
             raise ConfigError(f"test_fraction {self.test_fraction}: expected 0 <= f < 1")
         if self.crop is not None and min(self.crop) < 32:
             raise ConfigError(f"crop {self.crop}: expected at least 32x32 pixels")
+        lo, hi = self.box_scale_range
+        if not 0 < lo <= hi:
+            raise ConfigError(f"box_scale_range {self.box_scale_range}: expected 0 < low <= high")
+        if self.block_frames < 1:
+            raise ConfigError(f"block_frames {self.block_frames}: expected >= 1")
         return self
 
 
@@ -201,6 +212,8 @@ class DetectConfig:
     chunk_frames: int = 64  # frames per resumable part file
     device: str = "cpu"
     threads: int | None = None
+    # photographs without a camera pose: boxes, labels and scores; offsets and positions null
+    boxes_only: bool = False
 
     def validate(self) -> DetectConfig:
         from signhunter.geo import get_transform
@@ -309,6 +322,7 @@ class ClassifierTrainConfig:
     test_fraction: float = 0.2
     split_radius_m: float = 50.0
     seed: int = 0
+    block_frames: int = 50  # box-only sets are split in blocks, as the detector's (TrainConfig)
     threads: int | None = 1
 
     def validate(self) -> ClassifierTrainConfig:

@@ -136,12 +136,19 @@ class GPSHead(nn.Module):
         return torch.cat(out, dim=1)
 
     def compute_loss(self, targets, head_outputs, matched_idxs):
-        """Smooth L1 on the matched annotations' offsets, per foreground anchor (like the boxes)."""
+        """Smooth L1 on the matched annotations' offsets, per foreground anchor (like the boxes).
+
+        Masked: an anchor matched to an annotation without a position (a box-only frame's
+        offsets are NaN) adds nothing, and the mean is over the anchors that have one, so a
+        box-only batch leaves the GPS subnet's gradients at zero."""
         losses = []
         for tgt, pred, matched in zip(
             targets, head_outputs["gps_regression"], matched_idxs, strict=False
         ):
             fg = torch.where(matched >= 0)[0]
+            if fg.numel():
+                offsets = tgt["offsets"][matched[fg]]
+                fg = fg[torch.isfinite(offsets).all(dim=1)]
             if fg.numel() == 0:
                 losses.append(pred.sum() * 0.0)
                 continue

@@ -78,7 +78,9 @@ class FixedScaleTransform(GeneralizedRCNNTransform):
         )[0]
         if target is not None:
             target = dict(target)
-            target["boxes"] = resize_boxes(target["boxes"], (h, w), image.shape[-2:])
+            for key in ("boxes", "ignore"):
+                if key in target:
+                    target[key] = resize_boxes(target[key], (h, w), image.shape[-2:])
         return image, target
 
 
@@ -144,6 +146,27 @@ class GPSRetinaNet(RetinaNet):
     def forward(self, images, targets=None):
         """As RetinaNet.forward; images are (3, H, W) full frames or (5, H, W) crops in [0, 1]."""
         return super().forward([self.with_coordinates(img) for img in images], targets)
+
+    def compute_loss(self, targets, head_outputs, anchors):
+        """RetinaNet's anchor matching, then anchors on an ``ignore`` box (a sign that the data
+        does not box, a crowd) that would have been background are left out of the loss."""
+        matched_idxs = []
+        for anchors_per_image, tgt in zip(anchors, targets, strict=False):
+            n = anchors_per_image.size(0)
+            if tgt["boxes"].numel() == 0:
+                matched = torch.full((n,), -1, dtype=torch.int64, device=anchors_per_image.device)
+            else:
+                matched = self.proposal_matcher(box_ops.box_iou(tgt["boxes"], anchors_per_image))
+            ignore = tgt.get("ignore")
+            if ignore is not None and ignore.numel():
+                near = box_ops.box_iou(ignore, anchors_per_image).max(dim=0).values
+                matched = torch.where(
+                    (matched == -1) & (near >= self.config.bg_iou_thresh),
+                    torch.full_like(matched, self.proposal_matcher.BETWEEN_THRESHOLDS),
+                    matched,
+                )
+            matched_idxs.append(matched)
+        return self.head.compute_loss(targets, head_outputs, anchors, matched_idxs)
 
     def postprocess_detections(self, head_outputs, anchors, image_shapes):
         # torchvision's RetinaNet.postprocess_detections, keeping each candidate's GPS output

@@ -249,9 +249,12 @@ def _rows(
     return pd.concat(parts, ignore_index=True)
 
 
-def finish(parts: pd.DataFrame, transform: str, two_stage: bool = False) -> pd.DataFrame:
+def finish(
+    parts: pd.DataFrame, transform: str, two_stage: bool = False, boxes_only: bool = False
+) -> pd.DataFrame:
     """Part rows (in frame order) to the detections table: ids and ``lat, lon`` (and, for a
-    two-stage model, the extra columns ``det_score, class_score``)."""
+    two-stage model, the extra columns ``det_score, class_score``). ``boxes_only``: offsets and
+    positions are null (no camera pose to place a sign with)."""
     from signhunter.geo import offset_to_position
 
     extras = CLASSIFIER_COLUMNS if two_stage else []
@@ -271,6 +274,8 @@ def finish(parts: pd.DataFrame, transform: str, two_stage: bool = False) -> pd.D
     )
     df.insert(0, "detection_id", np.arange(len(df), dtype=np.int64))  # running, in frame order
     df["lat"], df["lon"] = lat, lon
+    if boxes_only:
+        df[["forward_m", "left_m", "lat", "lon"]] = np.nan  # written as nulls
     # through Arrow: the declared dtypes (object strings, float32 boxes) whatever the parts had
     for c in extras:
         df[c] = df[c].astype(np.float32)
@@ -399,7 +404,8 @@ def detect(
     ordered = [results[c][0] for c in range(len(chunks)) if len(results[c][0])]
     parts = pd.concat(ordered, ignore_index=True) if ordered else pd.DataFrame()
     skipped = [s for c in range(len(chunks)) for s in results[c][1]]
-    return DetectResult(finish(parts, config.transform, two_stage), n, skipped, reused, source)
+    table = finish(parts, config.transform, two_stage, config.boxes_only)
+    return DetectResult(table, n, skipped, reused, "none" if config.boxes_only else source)
 
 
 def remove_work_dir(work_dir: Path) -> None:

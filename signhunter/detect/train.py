@@ -28,6 +28,7 @@ import pandas as pd
 
 from signhunter.detect.config import AGNOSTIC, DetectConfig, DetectorConfig, TrainConfig
 from signhunter.errors import ConfigError, InputError
+from signhunter.io.boxsets import ignored
 from signhunter.tables import atomic_write, atomic_write_text
 
 CHECKPOINT = "checkpoint"
@@ -56,7 +57,8 @@ def split_segments(frames: pd.DataFrame, test_fraction: float, radius_m: float, 
     names = sorted(frames["segment"].unique())
     if test_fraction <= 0 or len(names) < 2:
         return names, []
-    lat0, lon0 = float(frames["camera_lat"].mean()), float(frames["camera_lon"].mean())
+    lat0 = float(np.nan_to_num(frames["camera_lat"].mean()))
+    lon0 = float(np.nan_to_num(frames["camera_lon"].mean()))
     parent = list(range(len(names)))
 
     def find(i):
@@ -68,10 +70,14 @@ def split_segments(frames: pd.DataFrame, test_fraction: float, radius_m: float, 
     trees = []
     for name in names:
         f = frames[frames["segment"] == name]
-        e, n = local_en(lat0, lon0, f["camera_lat"].to_numpy(), f["camera_lon"].to_numpy())
-        trees.append(cKDTree(np.stack([e, n], axis=1)))
+        lat, lon = f["camera_lat"].to_numpy(np.float64), f["camera_lon"].to_numpy(np.float64)
+        ok = np.isfinite(lat) & np.isfinite(lon)  # a box-only block is a group of its own
+        e, n = local_en(lat0, lon0, lat[ok], lon[ok])
+        trees.append(cKDTree(np.stack([e, n], axis=1)) if ok.any() else None)
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
+            if trees[i] is None or trees[j] is None:
+                continue
             if trees[i].count_neighbors(trees[j], radius_m) > 0:
                 parent[find(i)] = find(j)
     groups: dict[int, list[str]] = {}
@@ -92,6 +98,147 @@ def split_segments(frames: pd.DataFrame, test_fraction: float, radius_m: float, 
     return train, sorted(test)
 
 
+BLOCK_SEP = "#"
+
+
+def box_only_segments(frames: pd.DataFrame) -> set[str]:
+    """Segments none of whose frames has a camera position (photographs with boxes only)."""
+    has = frames["camera_lat"].notna().groupby(frames["segment"]).any()
+    return set(has.index[~has.to_numpy()])
+
+
+def cut_blocks(frames, annotations, roots, block_frames: int):
+    """Box-only segments cut into blocks of ``block_frames`` consecutive frames (in frame order),
+    each a segment of its own named ``SEGMENT#KKK`` for the split: neighbouring photographs of
+    one drive show the same place, so they stay on one side. ``(frames, annotations, roots)``."""
+    boxed = box_only_segments(frames)
+    if not boxed:
+        return frames, annotations, roots
+    frames = frames.copy()
+    mask = frames["segment"].isin(boxed).to_numpy()
+    order = frames[mask].groupby("segment", sort=False)["frame"].rank(method="first") - 1
+    block = (order.to_numpy() // block_frames).astype(int)
+    renamed = [
+        f"{s}{BLOCK_SEP}{b:03d}" for s, b in zip(frames.loc[mask, "segment"], block, strict=True)
+    ]
+    key = dict(
+        zip(
+            zip(frames.loc[mask, "segment"], frames.loc[mask, "image"], strict=True),
+            renamed,
+            strict=True,
+        )
+    )
+    frames.loc[mask, "segment"] = renamed
+    annotations = annotations.copy()
+    amask = annotations["segment"].isin(boxed).to_numpy()
+    annotations.loc[amask, "segment"] = [
+        key.get(k, f"{k[0]}{BLOCK_SEP}?")
+        for k in zip(
+            annotations.loc[amask, "segment"], annotations.loc[amask, "image"], strict=True
+        )
+    ]
+    roots = dict(roots) | {n: roots[n.rsplit(BLOCK_SEP, 1)[0]] for n in set(renamed)}
+    return frames, annotations, roots
+
+
+@dataclass
+class SourceSplit:
+    """The tables with box-only segments cut into blocks, and each source's train/test split."""
+
+    frames: pd.DataFrame
+    annotations: pd.DataFrame
+    roots: dict[str, Path]
+    names: list[str]
+    weights: list[float]
+    train: list[list[str]]  # per source
+    test: list[list[str]]
+
+    @property
+    def train_segments(self) -> list[str]:
+        return [s for t in self.train for s in t]
+
+    @property
+    def test_segments(self) -> list[str]:
+        return [s for t in self.test for s in t]
+
+
+def split_sources(
+    frames: pd.DataFrame,
+    annotations: pd.DataFrame,
+    roots: dict[str, Path],
+    sources: list[tuple[str, list[str], float]] | None,
+    test_fraction: float,
+    radius_m: float,
+    seed: int,
+    block_frames: int,
+) -> SourceSplit:
+    """Box-only segments cut into blocks (:func:`cut_blocks`), then each source (name, its
+    segments, mixing weight; default one source of everything) split on its own by
+    :func:`split_segments`, so each gives ``test_fraction`` of its frames to test. The detector
+    and the crop classifier call it with the same settings and hold out the same frames."""
+    if sources is None:
+        sources = [("data", sorted(frames["segment"].unique()), 1.0)]
+    frames, annotations, roots = cut_blocks(frames, annotations, roots, block_frames)
+    parent = frames["segment"].str.rsplit(BLOCK_SEP, n=1).str[0]
+    blocks_of = {k: sorted(set(v)) for k, v in frames.groupby(parent)["segment"]}
+    train, test = [], []
+    for _, segs, _ in sources:
+        names = [b for s in segs for b in blocks_of.get(s, [s])]
+        tr, te = split_segments(
+            frames[frames["segment"].isin(names)], test_fraction, radius_m, seed
+        )
+        train.append(tr)
+        test.append(te)
+    return SourceSplit(
+        frames,
+        annotations,
+        roots,
+        [n for n, _, _ in sources],
+        [float(w) for _, _, w in sources],
+        train,
+        test,
+    )
+
+
+def unboxed_regions(
+    detections: pd.DataFrame,
+    annotations: pd.DataFrame,
+    frames: pd.DataFrame,
+    min_score: float,
+    max_iou: float = 0.3,
+) -> pd.DataFrame:
+    """Annotation rows with ``ignore`` set for every detection of a box-only frame that scores
+    at least ``min_score`` and overlaps no annotated box (IoU < ``max_iou``): a sign the set does
+    not box (GTSDB boxes 43 classes), which training must not teach as background."""
+    from signhunter.detect.evaluation import _iou
+
+    boxed = box_only_segments(frames)
+    d = detections[detections["segment"].isin(boxed) & (detections["score"] >= min_score)]
+    truth = {k: g for k, g in annotations.groupby(["segment", "image"], sort=False)}
+    cols = ["x1", "y1", "x2", "y2"]
+    rows = []
+    for key, g in d.groupby(["segment", "image"], sort=False):
+        t = truth.get(key)
+        boxes = g[cols].to_numpy(np.float64)
+        if t is not None and len(t):
+            boxes = boxes[_iou(boxes, t[cols].to_numpy(np.float64)).max(axis=1) < max_iou]
+        for k, b in enumerate(boxes):
+            rows.append(
+                {
+                    "segment": key[0],
+                    "image": key[1],
+                    "sign_id": f"{key[1]}#unboxed{k}",
+                    "label": "unboxed",
+                    "x1": b[0],
+                    "y1": b[1],
+                    "x2": b[2],
+                    "y2": b[3],
+                    "ignore": True,
+                }
+            )
+    return pd.DataFrame(rows, columns=["segment", "image", "sign_id", "label", *cols, "ignore"])
+
+
 def _lr(step: int, tc: TrainConfig) -> float:
     if step < tc.warmup_steps:
         return tc.lr * (step + 1) / tc.warmup_steps
@@ -99,8 +246,8 @@ def _lr(step: int, tc: TrainConfig) -> float:
     return tc.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(1.0, t))))
 
 
-def _fingerprint(mc: DetectorConfig, tc: TrainConfig, segments: list[str]) -> dict:
-    t = dataclasses.asdict(tc)
+def _fingerprint(mc: DetectorConfig, tc: TrainConfig, segments: list[str], mix=None) -> dict:
+    t = dataclasses.asdict(tc) | ({"mix": mix} if mix else {})
     for k in ("checkpoint_every", "num_workers", "device", "threads", "eval_frames"):
         t.pop(k)  # how a run is executed, not what it computes
     t.pop("steps")  # more steps may be asked for on resume
@@ -164,11 +311,17 @@ def train_detector(
     resume: bool = True,
     command: str = "",
     on_step: Callable[[int, int, dict], None] | None = None,
+    sources: list[tuple[str, list[str], float]] | None = None,
+    unboxed: pd.DataFrame | None = None,
 ) -> TrainResult:
     """Train, checkpoint, evaluate on the held-out segments and save to ``out_dir``.
 
     ``model_config.classes`` empty: the class list is the training data's sorted labels.
     ``on_step(step, total, losses)`` is called after every step (the progress bar).
+    ``sources``: each data source's name, segments and mixing weight (default: one source);
+    each source is split on its own, so each gives ``test_fraction`` of its frames to test.
+    Box-only segments are cut into blocks first (:func:`cut_blocks`). ``unboxed``: ignore-box
+    rows (:func:`unboxed_regions`) added to the training frames; they may be added on resume.
     """
     import torch
     from torch.utils.data import DataLoader
@@ -184,10 +337,25 @@ def train_detector(
         annotations = annotations.assign(label=AGNOSTIC[0])
     if len(frames) == 0:
         raise InputError("no frames to train on")
-    train_segs, test_segs = split_segments(frames, tc.test_fraction, tc.split_radius_m, tc.seed)
+    if unboxed is not None and len(unboxed):
+        annotations = pd.concat([annotations, unboxed], ignore_index=True)
+    split = split_sources(
+        frames,
+        annotations,
+        roots,
+        sources,
+        tc.test_fraction,
+        tc.split_radius_m,
+        tc.seed,
+        tc.block_frames,
+    )
+    frames, annotations, roots = split.frames, split.annotations, split.roots
+    train_segs, test_segs = split.train_segments, split.test_segments
     train_frames = frames[frames["segment"].isin(train_segs)].reset_index(drop=True)
     train_ann = annotations[annotations["segment"].isin(train_segs)]
-    classes = tuple(model_config.classes) or tuple(sorted(train_ann["label"].unique()))
+    annotations = annotations[~ignored(annotations)]  # the figures are on the truth alone
+    real = ~ignored(train_ann)
+    classes = tuple(model_config.classes) or tuple(sorted(train_ann.loc[real, "label"].unique()))
     if not classes:
         raise InputError("the training segments hold no annotated sign")
     mc = dataclasses.replace(model_config, classes=classes).validate()
@@ -195,6 +363,8 @@ def train_detector(
 
     torch.manual_seed(tc.seed)
     model = build_model(mc)
+    if tc.init:
+        _init_from(model, Path(tc.init))
     device = torch.device(tc.device)
     model.to(device)
     params = [p for p in model.parameters() if p.requires_grad]
@@ -202,7 +372,10 @@ def train_detector(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     ckpt = out_dir / CHECKPOINT
-    fingerprint = _fingerprint(mc, tc, train_segs)
+    mix = None
+    if sources is not None and len(sources) > 1:
+        mix = [[list(segs), float(w)] for _, segs, w in sources]
+    fingerprint = _fingerprint(mc, tc, train_segs, mix)
     start, ema = _load_checkpoint(ckpt, model, optimizer, fingerprint) if resume else (0, {})
     model.to(device)
 
@@ -215,6 +388,11 @@ def train_detector(
         tc.flip,
         tc.colour_jitter,
         tc.seed,
+        sources=[
+            (np.flatnonzero(train_frames["segment"].isin(tr).to_numpy()), w)
+            for tr, w in zip(split.train, split.weights, strict=True)
+        ],
+        scale_range=tc.box_scale_range,
     )
     batches = [
         list(range(s * tc.batch_size, (s + 1) * tc.batch_size)) for s in range(start, tc.steps)
@@ -254,6 +432,16 @@ def train_detector(
     model.eval()
     if test_segs:
         metrics = evaluate_on(model, frames, annotations, roots, test_segs, tc)
+        if len(split.names) > 1:  # each source's own figures (a box-only one has no GPS error)
+            metrics["sources"] = {}
+            for name, te in zip(split.names, split.test, strict=True):
+                if te:
+                    m = evaluate_on(model, frames, annotations, roots, te, tc)
+                    metrics["sources"][name] = {
+                        "map50": m["map50"],
+                        "gps_error": m["gps_error"],
+                        "segments": te,
+                    }
     seconds = time.perf_counter() - t0
     provenance = {
         "command": command,
@@ -275,6 +463,23 @@ def train_detector(
     return TrainResult(
         out_dir, tc.steps, start, train_segs, test_segs, ema, metrics, skipped, seconds
     )
+
+
+def _init_from(model, folder: Path) -> None:
+    """Start from the weights of the model in ``folder`` (same architecture: every tensor's name
+    and shape must fit; the class list may differ only when both are class-agnostic)."""
+    from signhunter.detect.weights import load_model
+
+    saved, _ = load_model(folder, with_classifier=False)
+    mine, theirs = model.state_dict(), saved.state_dict()
+    bad = [k for k in mine if k not in theirs or theirs[k].shape != mine[k].shape]
+    if bad or set(theirs) - set(mine):
+        raise ConfigError(
+            f"--init: the model there does not fit this architecture ({len(bad)} tensors "
+            f"differ, first {bad[:1]}): give the same --preset and options",
+            folder,
+        )
+    model.load_state_dict(theirs)
 
 
 def evaluate_on(model, frames, annotations, roots, segments, tc: TrainConfig) -> dict:

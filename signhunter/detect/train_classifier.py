@@ -406,6 +406,7 @@ def train_classifier(
     on_step: OnStep | None = None,
     command: str = "",
     negatives: pd.DataFrame | None = None,
+    sources: list[tuple[str, list[str], float]] | None = None,
 ) -> ClassifierTrainResult:
     """Train on the training segments' annotation crops, score top-1 on the held-out segments'
     and write ``classifier.safetensors`` + ``classifier.json`` into ``out_dir``.
@@ -414,22 +415,40 @@ def train_classifier(
     ``train_cfg.background``, :data:`~signhunter.detect.classifier.BACKGROUND` last).
     ``negatives``: a detections table of (some of) these segments by the detector this
     classifier serves; its false positives (:func:`negative_boxes`) are background crops, those
-    of the held-out segments score the background's rejection rate.
+    of the held-out segments score the background's rejection rate. ``sources``: each data
+    source's name, segments and mixing weight (as the detector's, :func:`.train.split_sources`:
+    box-only sets are split in blocks, each source on its own); a source's crops are drawn in
+    proportion to its weight. Box-only sets' boxes train the classes they are labelled with.
     """
     import torch
 
     from signhunter.detect.classifier import BACKGROUND, CropClassifier, save_classifier
-    from signhunter.detect.train import split_segments
+    from signhunter.detect.train import box_only_segments, split_sources
+    from signhunter.io.boxsets import ignored
 
     tc = train_cfg.validate()
     t0 = time.perf_counter()
     if len(frames) == 0:
         raise InputError("no frames to train on")
-    ann = annotations.reset_index(drop=True)
+    if negatives is not None:  # a box-only set's "false positives" may be signs it never boxed
+        negatives = negatives[~negatives["segment"].isin(box_only_segments(frames))]
+    split = split_sources(
+        frames,
+        annotations,
+        roots,
+        sources,
+        tc.test_fraction,
+        tc.split_radius_m,
+        tc.seed,
+        tc.block_frames,
+    )
+    frames, roots = split.frames, split.roots
+    ann = split.annotations.reset_index(drop=True)
+    ann = ann[~ignored(ann)]  # ignore boxes are neither a class nor background
     ok = ((ann["x2"] > ann["x1"]) & (ann["y2"] > ann["y1"])).to_numpy()
     dropped = int((~ok).sum())
     ann = ann[ok]
-    train_segs, test_segs = split_segments(frames, tc.test_fraction, tc.split_radius_m, tc.seed)
+    train_segs, test_segs = split.train_segments, split.test_segments
     train_ann = ann[ann["segment"].isin(train_segs)]
     test_ann = ann[ann["segment"].isin(test_segs)]
     classes = tuple(cfg.classes)

@@ -46,6 +46,9 @@ IMAGES_DIR = "JPEGImages"
 _TRUE = {"true", "1", "yes"}
 _FALSE = {"false", "0", "no"}
 HEADING_RANGE = (-360.0, 360.0)  # accepted before normalising to [0, 360): both conventions
+# <location>none</location>: a sign whose position is not known (a real photograph's own sign
+# in a `synth --backgrounds` frame): read as a box with null lat/lon, never a problem
+BOX_ONLY_LOCATION = "none"
 
 
 # --------------------------------------------------------------------------- parsed records
@@ -61,8 +64,8 @@ class ArtsObject:
     y1: float
     x2: float
     y2: float
-    lat: float
-    lon: float
+    lat: float | None  # None: a box-only object (BOX_ONLY_LOCATION)
+    lon: float | None
     side: str
     side_raw: str
     assembly: bool
@@ -285,7 +288,8 @@ def _parse_object(
     sloc = obj.find("location")
     slat_txt, slon_txt = _text(sloc, "latitude"), _text(sloc, "longitude")
     slat, slon = _number(slat_txt), _number(slon_txt)
-    why = _check_position(slat, slon, slat_txt, slon_txt)
+    box_only = sloc is not None and (sloc.text or "").strip() == BOX_ONLY_LOCATION and not len(sloc)
+    why = None if box_only else _check_position(slat, slon, slat_txt, slon_txt)
     if why:
         bad("bad-sign-position", f"sign {why}; left out")
         return None
@@ -344,8 +348,8 @@ def _parse_object(
         y1=float(y1),
         x2=float(x2),
         y2=float(y2),
-        lat=float(slat),
-        lon=float(slon),
+        lat=None if box_only else float(slat),
+        lon=None if box_only else float(slon),
         side=parse_side(side_raw),
         side_raw=side_raw,
         assembly=bool(assembly),
@@ -594,8 +598,11 @@ def annotation_xml(
         ET.SubElement(obj, "truncated").text = "0"
         ET.SubElement(obj, "difficult").text = "0"
         sloc = ET.SubElement(obj, "location")
-        ET.SubElement(sloc, "latitude").text = _fmt(o["lat"])
-        ET.SubElement(sloc, "longitude").text = _fmt(o["lon"])
+        if o.get("lat") is None or o.get("lon") is None:
+            sloc.text = BOX_ONLY_LOCATION  # a sign whose position is not known: a box only
+        else:
+            ET.SubElement(sloc, "latitude").text = _fmt(o["lat"])
+            ET.SubElement(sloc, "longitude").text = _fmt(o["lon"])
         xmin, ymin = round(float(o["x1"])) + 1, round(float(o["y1"])) + 1
         xmax, ymax = max(round(float(o["x2"])), xmin), max(round(float(o["y2"])), ymin)
         box = ET.SubElement(obj, "bndbox")

@@ -13,7 +13,7 @@ photo, so a bad photo leaves a gap. Such a folder has no annotations.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import datetime
 from pathlib import Path
 
@@ -201,13 +201,14 @@ def list_photos(folder: Path) -> list[Path]:
 
 
 def read_exif_segment(
-    root: str | Path, name: str, verify_images: bool = False
+    root: str | Path, name: str, verify_images: bool = False, keep_unplaced: bool = False
 ) -> tuple[pd.DataFrame, pd.DataFrame, list[Problem]]:
     """Read a folder of geotagged JPEGs into ``(frames, annotations, problems)``.
 
     ``annotations`` is empty (these photos carry none). A photo that is missing, corrupt (or,
     with ``verify_images``, does not decode) or has no usable GPS position is skipped with a
     Problem; the headings of its neighbours come from the remaining good frames.
+    ``keep_unplaced`` (``detect --boxes-only``): a photo without GPS is kept, with a null pose.
     """
     root = Path(root)
     photos = list_photos(root)
@@ -231,11 +232,36 @@ def read_exif_segment(
         order = infos  # already natural-sorted by name
 
     rows: list[dict] = []
+    unplaced: list[dict] = []
     magnetic = 0
     for frame, (p, info) in enumerate(order):
         if info is None:
             continue
         problems.extend(info.problems)
+        if info.gps_problem is not None and keep_unplaced:
+            problems.append(
+                replace(
+                    info.gps_problem,
+                    skips=SKIPS_NOTHING,
+                    message=info.gps_problem.message.replace(
+                        "frame skipped", "kept without a position"
+                    ),
+                )
+            )
+            unplaced.append(
+                {
+                    "segment": name,
+                    "image": p.name,
+                    "frame": frame,
+                    "camera_lat": None,
+                    "camera_lon": None,
+                    "camera_heading": None,
+                    "width": info.width,
+                    "height": info.height,
+                    "heading_source": "none",
+                }
+            )
+            continue
         if info.gps_problem is not None:
             problems.append(info.gps_problem)
             continue
@@ -257,7 +283,8 @@ def read_exif_segment(
                 "_path": str(p),
             }
         )
-    rows = fill_headings(rows, problems)
+    rows = fill_headings(rows, problems) + unplaced
+    rows.sort(key=lambda r: r["frame"])
     if magnetic:
         problems.append(
             Problem(

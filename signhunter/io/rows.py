@@ -2,8 +2,10 @@
 
 Readers collect plain dicts and build each table once through Arrow with the declared schema,
 so the dtypes are exactly those of :mod:`signhunter.tables` (object strings, int32, float32).
-Two extra columns keep what the reader saw: ``heading_source`` in frames (``xml``, ``exif``,
-``exif-magnetic`` or ``trajectory``) and ``side_raw`` in annotations (the ``<side>`` text).
+Extra columns keep what the reader saw: ``heading_source`` in frames (``xml``, ``exif``,
+``exif-magnetic``, ``trajectory``, or ``none`` for a box-only frame), ``side_raw`` in annotations
+(the ``<side>`` text) and ``ignore`` (a box that is neither a sign to learn nor background: COCO
+``iscrowd``, VOC ``difficult``; see :mod:`.boxsets`; null reads as false).
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import pyarrow as pa
 from signhunter.tables import ANNOTATIONS, FRAMES, Column, TableSchema, to_pandas
 
 FRAMES_READ = FRAMES.extend("frames", Column("heading_source", pa.string()))
-ANNOTATIONS_READ = ANNOTATIONS.extend("annotations", Column("side_raw", pa.string()))
+ANNOTATIONS_READ = ANNOTATIONS.extend(
+    "annotations", Column("side_raw", pa.string()), Column("ignore", pa.bool_())
+)
 
 
 def _arrow_schema(schema: TableSchema) -> pa.Schema:

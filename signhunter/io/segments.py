@@ -3,7 +3,11 @@
 A segment is one of:
 
 - ``arts``: a folder with ``Annotations/`` and/or ``JPEGImages/`` (:mod:`.arts`);
-- ``exif``: a folder with ``*.jpg``/``*.jpeg`` files directly inside (:mod:`.exif`).
+- ``exif``: a folder with ``*.jpg``/``*.jpeg`` files directly inside (:mod:`.exif`);
+- box-only sets, photographs with boxes and no GPS (:mod:`.boxsets`): ``gtsdb`` (a ``gt.txt``
+  beside the images, :mod:`.gtsdb`), ``yolo`` (a ``data.yaml``, :mod:`.yolo`), ``coco`` (a COCO
+  JSON, or the ``.json`` file itself given as a path, :mod:`.coco`) and ``voc`` (Pascal VOC:
+  ``Annotations/`` without camera positions, :mod:`.voc`).
 
 Each given path is a segment itself or a root holding segment folders at any depth (an ARTS
 segment is not searched further; hidden folders are skipped). Segment names are the path
@@ -23,16 +27,21 @@ import pandas as pd
 
 from signhunter.errors import InputError
 from signhunter.io.arts import ANNOTATIONS_DIR, IMAGES_DIR, read_arts_segment
+from signhunter.io.coco import coco_file, read_coco_segment
 from signhunter.io.exif import read_exif_segment
+from signhunter.io.gtsdb import is_gtsdb, read_gtsdb_segment
 from signhunter.io.images import JPEG_SUFFIXES, is_image_name
 from signhunter.io.naming import natural_key
 from signhunter.io.problems import Problem
 from signhunter.io.rows import ANNOTATIONS_READ, FRAMES_READ, concat
+from signhunter.io.voc import is_voc, read_voc_segment
+from signhunter.io.yolo import is_yolo, read_yolo_segment
 
-KINDS = ("arts", "exif")
+BOX_ONLY_KINDS = ("gtsdb", "yolo", "coco", "voc")  # photographs with boxes and no GPS
+KINDS = ("arts", "exif", *BOX_ONLY_KINDS)
 EXPECTED = (
-    "expected ARTS segment folders (Annotations/ and JPEGImages/) or folders of geotagged "
-    ".jpg photos"
+    "expected ARTS segment folders (Annotations/ and JPEGImages/), folders of geotagged "
+    ".jpg photos, or a box-only set (GTSDB gt.txt, YOLO data.yaml, COCO JSON, Pascal VOC)"
 )
 
 
@@ -42,11 +51,23 @@ class SegmentSource:
 
     name: str
     path: Path
-    kind: str  # "arts" | "exif"
+    kind: str  # one of KINDS
+
+    @property
+    def box_only(self) -> bool:
+        return self.kind in BOX_ONLY_KINDS
 
 
 def segment_kind(folder: Path) -> str | None:
-    """``"arts"``, ``"exif"`` or None for a folder that is not a segment."""
+    """One of :data:`KINDS`, or None for a folder that is not a segment."""
+    if is_gtsdb(folder):
+        return "gtsdb"
+    if is_yolo(folder):
+        return "yolo"
+    if coco_file(folder) is not None:
+        return "coco"
+    if is_voc(folder):
+        return "voc"
     if (folder / ANNOTATIONS_DIR).is_dir() or (folder / IMAGES_DIR).is_dir():
         return "arts"
     try:
@@ -67,8 +88,8 @@ def _walk(root: Path) -> list[tuple[tuple[str, ...], str]]:
         kind = segment_kind(folder)
         if kind is not None:
             found.append((folder.relative_to(root).parts, kind))
-        if kind == "arts":
-            dirnames[:] = []  # its JPEGImages/ is not another segment
+        if kind is not None and kind != "exif":
+            dirnames[:] = []  # its image folders are not other segments
     found.sort(key=lambda pk: tuple(natural_key(p) for p in pk[0]))
     return found
 
@@ -87,6 +108,12 @@ def find_segments(paths: Iterable[str | Path]) -> list[SegmentSource]:
     for given in paths:
         if not given.exists():
             raise InputError("no such file or folder", given)
+        if given.is_file() and given.suffix.lower() == ".json":  # a COCO file given directly
+            key = given.resolve()
+            if key not in seen:
+                seen.add(key)
+                found.append((given, (given.stem,), "coco"))
+            continue
         if not given.is_dir():
             raise InputError(f"is a file; {EXPECTED}", given)
         segs = _walk(given)
@@ -142,11 +169,21 @@ class Survey:
     problems: list[Problem] = field(default_factory=list)
 
 
-READERS: dict[str, Callable] = {"arts": read_arts_segment, "exif": read_exif_segment}
+READERS: dict[str, Callable] = {
+    "arts": read_arts_segment,
+    "exif": read_exif_segment,
+    "gtsdb": read_gtsdb_segment,
+    "yolo": read_yolo_segment,
+    "coco": read_coco_segment,
+    "voc": read_voc_segment,
+}
 
 
-def read_segment(source: SegmentSource, verify_images: bool = False):
-    """``(frames, annotations, problems)`` of one segment, by its kind."""
+def read_segment(source: SegmentSource, verify_images: bool = False, keep_unplaced: bool = False):
+    """``(frames, annotations, problems)`` of one segment, by its kind. ``keep_unplaced``:
+    photos without GPS are kept with a null pose (``detect --boxes-only``)."""
+    if source.kind == "exif":
+        return read_exif_segment(source.path, source.name, verify_images, keep_unplaced)
     return READERS[source.kind](source.path, source.name, verify_images=verify_images)
 
 
@@ -154,6 +191,7 @@ def read_survey(
     paths: Iterable[str | Path] | list[SegmentSource],
     verify_images: bool = False,
     progress: Callable[[SegmentSource, int, int], None] | None = None,
+    keep_unplaced: bool = False,
 ) -> Survey:
     """Find and read every segment under ``paths`` (or read the given SegmentSources).
 
@@ -169,7 +207,7 @@ def read_survey(
         sources = find_segments(paths)
     frames, annotations, problems = [], [], []
     for i, source in enumerate(sources):
-        f, a, p = read_segment(source, verify_images)
+        f, a, p = read_segment(source, verify_images, keep_unplaced)
         problems.extend(p)
         if not len(f):
             problems.append(
@@ -181,7 +219,8 @@ def read_survey(
             progress(source, i + 1, len(sources))
     return Survey(
         segments=sources,
-        roots={s.name: s.path for s in sources},
+        # a COCO file given directly: its images are relative to the file's folder
+        roots={s.name: s.path.parent if s.path.is_file() else s.path for s in sources},
         frames=concat(frames, FRAMES_READ),
         annotations=concat(annotations, ANNOTATIONS_READ),
         problems=problems,

@@ -56,6 +56,9 @@ class SynthConfig:
     p_added: float = 0.08
     moved_m: tuple[float, float] = (1.5, 6.0)
     render: bool = True
+    # a folder of street photographs to draw the signs into (synth.backgrounds); None: the
+    # flat-shaded world
+    backgrounds: str | None = None
 
     def __post_init__(self):
         ints = {

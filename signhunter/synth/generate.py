@@ -36,7 +36,8 @@ from signhunter.synth.world import (
     place_scenery,
 )
 
-ROAD, YEAR, DRIVE, RENDER, LAYOUT = 0, 1, 2, 3, 99
+ROAD, YEAR, DRIVE, RENDER, BACKDROP, LAYOUT = 0, 1, 2, 3, 4, 99
+NO_SCENERY = Scenery((), (), (), (), ())  # a backdrop world: the photograph is the world
 
 
 def _rng(seed: int, *key: int) -> np.random.Generator:
@@ -258,13 +259,20 @@ def frames(cfg: SynthConfig, sv: Survey, render: bool) -> Iterator[FrameResult]:
     """The survey's frames: annotated objects, every candidate's view, and the picture."""
     renderer = None
     rng_r = _rng(cfg.seed, sv.world.index, RENDER, sv.k)
+    scenery, cars, photos = sv.world.scenery, sv.cars, None
+    if cfg.backgrounds:
+        from signhunter.synth.backgrounds import load_backgrounds
+
+        scenery, cars = NO_SCENERY, ()
+        photos = load_backgrounds(cfg.backgrounds) if render else None
+        rng_b = _rng(cfg.seed, sv.world.index, BACKDROP, sv.k)
     if render:
         from signhunter.synth.render import Renderer
 
         renderer = Renderer(
             sv.world.road,
             sv.signs,
-            sv.world.scenery,
+            scenery,
             sv.plates,
             cfg.width,
             cfg.height,
@@ -273,9 +281,7 @@ def frames(cfg: SynthConfig, sv: Survey, render: bool) -> Iterator[FrameResult]:
             int(rng_r.integers(0, 2**31 - 1)),
         )
     for i, cam in enumerate(sv.cameras):
-        scene = build_scene(
-            cam, sv.signs, sv.posts, sv.world.scenery, sv.cars, sv.plates, sv.world.road
-        )
+        scene = build_scene(cam, sv.signs, sv.posts, scenery, cars, sv.plates, sv.world.road)
         views = sign_views(scene, sv.signs, cfg)
         objects = []
         for v in views:
@@ -299,9 +305,27 @@ def frames(cfg: SynthConfig, sv: Survey, render: bool) -> Iterator[FrameResult]:
                 }
             )
         image = None
-        if renderer is not None:
+        if renderer is not None and photos is not None:
+            image, more = _into_photo(renderer, scene, photos, cfg, float(sv.drive.speed[i]), rng_b)
+            objects += more
+        elif renderer is not None:
             image = renderer.render(scene, float(sv.drive.s[i]), float(sv.drive.speed[i]), rng_r)
         yield FrameResult(i, objects, views, image)
+
+
+def _into_photo(renderer, scene, photos, cfg: SynthConfig, speed: float, rng):
+    """A frame drawn into a photograph of ``photos`` drawn by ``rng``: ``(image, the
+    photograph's own signs as box-only objects)``."""
+    from signhunter.io.images import read_image
+    from signhunter.synth.backgrounds import cover, photo_objects
+
+    k = int(rng.integers(len(photos)))
+    photo, boxes, keep = cover(
+        read_image(photos.paths[k]), photos.boxes[k], cfg.width, cfg.height, rng
+    )
+    image, alpha = renderer.render_into(scene, photo, speed, rng)
+    name = photos.paths[k].name
+    return image, photo_objects(boxes, photos.labels[k], photos.ignore[k], keep, alpha, name)
 
 
 def _view_rows(sv: Survey, fr: FrameResult) -> list[dict]:

@@ -166,6 +166,34 @@ class Renderer:
         if hz - band >= 0:
             frame[hz - band : hz] = self.pano[:, c0 : c0 + W]
         self._road(frame, cam, s_cam)
+        self._prims(frame, scene, speed)
+        if rng.random() < 0.06:  # camera shake / slow shutter: the whole frame smeared
+            k = max(2, int(round(rng.uniform(3, 8) * W / 1920)))
+            frame = cv2.blur(frame, (k, 1))
+        exposure = float(rng.normal(1.0, 0.03))
+        frame = cv2.LUT(frame, self._lut(exposure))
+        oy, ox = int(rng.integers(0, 16)), int(rng.integers(0, 16))
+        frame = cv2.add(frame, self.noise_pos[oy : oy + H, ox : ox + W])
+        frame = cv2.subtract(frame, self.noise_neg[oy : oy + H, ox : ox + W])
+        return frame
+
+    def render_into(
+        self, scene: FrameScene, photo: np.ndarray, speed: float, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The scene's objects (signs, posts, plates: the scene of a backdrop world has no
+        other) drawn into a photograph with its look (:mod:`.backgrounds`); also the drawn
+        layer's alpha (H, W), which says what of the photograph it covers."""
+        from signhunter.synth.backgrounds import composite, matte
+
+        layers = []
+        for base in (0, 255):  # the two-backdrop matte: exact colour and alpha of the drawing
+            frame = np.full((self.H, self.W, 3), base, np.uint8)
+            self._prims(frame, scene, speed)
+            layers.append(frame)
+        colour, alpha = matte(*layers)
+        return composite(photo, colour, alpha, rng), alpha
+
+    def _prims(self, frame: np.ndarray, scene: FrameScene, speed: float) -> None:
         for p in scene.prims:
             if p.texture is None:
                 col = self._haze(
@@ -177,15 +205,6 @@ class Renderer:
                 cv2.fillPoly(frame, [pts], tuple(int(v) for v in col), cv2.LINE_AA, shift=4)
             else:
                 self._textured(frame, p, speed)
-        if rng.random() < 0.06:  # camera shake / slow shutter: the whole frame smeared
-            k = max(2, int(round(rng.uniform(3, 8) * W / 1920)))
-            frame = cv2.blur(frame, (k, 1))
-        exposure = float(rng.normal(1.0, 0.03))
-        frame = cv2.LUT(frame, self._lut(exposure))
-        oy, ox = int(rng.integers(0, 16)), int(rng.integers(0, 16))
-        frame = cv2.add(frame, self.noise_pos[oy : oy + H, ox : ox + W])
-        frame = cv2.subtract(frame, self.noise_neg[oy : oy + H, ox : ox + W])
-        return frame
 
     def _haze(self, colour: np.ndarray, depth: float) -> np.ndarray:
         t = 1.0 - np.exp(-max(depth, 0.0) / self.weather.visibility_m)

@@ -28,7 +28,7 @@ import pandas as pd
 
 from signhunter.assignment import assign
 from signhunter.errors import InputError, SchemaError
-from signhunter.tables import DETECTIONS, empty_frame, to_arrow, to_pandas
+from signhunter.tables import DETECTIONS, empty_frame, require_positions, to_arrow, to_pandas
 from signhunter.track.config import TrackConfig
 from signhunter.track.features import det_arrays
 from signhunter.track.trackers import SegmentContext, Tracker, get_tracker
@@ -78,6 +78,7 @@ def check_detections(df: pd.DataFrame, source: str = "<detections>") -> pd.DataF
             source,
         )
     out = to_pandas(to_arrow(df, DETECTIONS, source))
+    require_positions(out, "track", source)
     out.attrs = dict(df.attrs)
     if out["detection_id"].duplicated().any():
         raise SchemaError("detection_id values repeat; expected unique ids", source)

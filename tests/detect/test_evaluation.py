@@ -59,3 +59,44 @@ def test_no_detections_scores_zero(world):
         _perfect(survey.annotations).iloc[:0], survey.annotations, survey.frames
     )
     assert m["map50"] == 0.0 and m["gps_error"]["n"] == 0
+
+
+def _box_rows(rows, **extra):
+    cols = ["image", "x1", "y1", "x2", "y2"]
+    df = pd.DataFrame(rows, columns=cols + list(extra))
+    return df.assign(segment="g", label="x")
+
+
+def test_class_agnostic_ap_by_size_and_recall_precision_at_the_cut():
+    from signhunter.detect.evaluation import agnostic_figures
+
+    frames = pd.DataFrame({"segment": "g", "image": ["a", "b"]})
+    truth = _box_rows(
+        [
+            ["a", 0, 0, 20, 20, False],  # small: 400 px < 32 x 32
+            ["a", 100, 0, 140, 40, False],  # medium: never found
+            ["b", 0, 0, 100, 100, False],  # large
+            ["b", 200, 200, 230, 230, True],  # an ignore box (an unboxed sign)
+        ],
+        ignore=None,
+    )
+    dets = _box_rows(
+        [
+            ["b", 200, 200, 230, 230, 0.95],  # on the ignore box: neither true nor false
+            ["a", 0, 0, 20, 20, 0.9],
+            ["a", 50, 50, 70, 70, 0.8],  # a small false positive
+            ["b", 0, 0, 100, 100, 0.7],
+            ["b", 300, 0, 310, 10, 0.3],  # under the cut
+        ],
+        score=None,
+    )
+    f = agnostic_figures(dets, truth, frames, cut=0.5)
+    # ranked: TP (recall 1/3, precision 1), FP, TP (recall 2/3, precision 2/3); the ignored
+    # one drops out. 101-point interpolation: recall 0..0.33 -> 1, 0.34..0.66 -> 2/3, rest 0
+    assert f["ap50"] == pytest.approx((34 * 1 + 33 * 2 / 3) / 101)
+    assert f["by_size"]["small"] == {"ap50": pytest.approx(1.0), "n_truth": 1}
+    assert f["by_size"]["medium"] == {"ap50": 0.0, "n_truth": 1}
+    assert f["by_size"]["large"] == {"ap50": pytest.approx(1.0), "n_truth": 1}
+    # kept at 0.5: four boxes, one on the ignore box -> 3 counted, 2 of them true
+    assert (f["n_kept"], f["true_kept"], f["n_truth"]) == (3, 2, 3)
+    assert f["recall"] == pytest.approx(2 / 3) and f["precision"] == pytest.approx(2 / 3)

@@ -548,3 +548,32 @@ def test_round_trip_through_a_segment_on_disk(tmp_path, mk):
         np.float32(heading),
     )
     assert (row.side, row.assembly) == ("left", True)
+
+
+def test_location_none_is_a_box_only_object_and_round_trips():
+    from signhunter.io.arts import annotation_xml
+
+    objs = _obj(id_="<id>photo#0</id>", loc="<location>none</location>") + _obj()
+    ann = parse_annotation_xml(_xml(objects=objs).encode(), "a.xml")
+    assert [(o.sign_id, o.lat, o.lon) for o in ann.objects] == [
+        ("photo#0", None, None),
+        ("S_1_2", 44.1001, -73.2001),
+    ]
+    assert ann.problems == []
+    o = {
+        "sign_id": "p#1",
+        "label": "gtsdb-14",
+        "x1": 1,
+        "y1": 2,
+        "x2": 9,
+        "y2": 12,
+        "lat": None,
+        "lon": None,
+    }
+    back = parse_annotation_xml(annotation_xml("x.jpg", 64, 48, 44.1, -73.2, 90.0, [o]), "b.xml")
+    assert [(b.sign_id, b.lat, b.x1, b.x2) for b in back.objects] == [("p#1", None, 1.0, 9.0)]
+
+
+def test_an_empty_location_is_still_a_bad_sign_position():
+    ann = parse_annotation_xml(_xml(objects=_obj(loc="<location></location>")).encode(), "a.xml")
+    assert ann.objects == [] and [p.kind for p in ann.problems] == ["bad-sign-position"]
