@@ -135,15 +135,21 @@ def mean_average_precision(detections, annotations, frames) -> dict:
 
 
 def agnostic_figures(detections, annotations, frames, cut: float) -> dict:
-    """Class-agnostic figures (every box a "sign"): AP@0.5 overall and per size bucket
-    (:data:`SIZE_BUCKETS`, by the truth box's area; a bucket without truth is None), and the
-    recall and precision of the detections that ``cut`` keeps (its "a sign is here" score,
-    as ``detect --score-threshold``), matched by COCO's greedy rule at IoU 0.5. Ignore boxes
+    """Class-agnostic figures, every box a "sign" ranked by its "a sign is here" score (what
+    ``detect --score-threshold`` cuts): AP@0.5 overall and per size bucket (:data:`SIZE_BUCKETS`,
+    by the truth box's area; a bucket without truth is None), and the recall and precision of
+    the detections that ``cut`` keeps, matched by COCO's greedy rule at IoU 0.5. Ignore boxes
     count as neither truth nor background."""
     from signhunter.detect.stage import sign_here_score
 
     sign = "sign"
-    dets = detections.assign(label=sign)
+    # ranked by "a sign is here" (det_score x sign_score of a two-stage table): the class
+    # factor of ``score`` says which sign, not whether there is one
+    dets = (
+        detections.assign(label=sign, score=sign_here_score(detections))
+        if len(detections)
+        else detections.assign(label=sign)
+    )
     ann = annotations.assign(label=sign)
     ranges = {"all": (0.0, 1e10), **SIZE_BUCKETS}
     res = _coco_precision(dets, ann, frames, ranges)
@@ -156,7 +162,7 @@ def agnostic_figures(detections, annotations, frames, cut: float) -> dict:
         buckets[name] = {"ap50": ap, "n_truth": n}
     keys = set(zip(frames["segment"], frames["image"], strict=False))
     scored = np.array([k in keys for k in zip(dets["segment"], dets["image"], strict=False)], bool)
-    kept = dets[scored & (sign_here_score(dets).to_numpy() >= cut)] if len(dets) else dets
+    kept = dets[scored & (dets["score"].to_numpy() >= cut)] if len(dets) else dets
     tp = on_ignore = 0
     tgroups = {k: g for k, g in ann.groupby(["segment", "image"], sort=False)}
     cols = ["x1", "y1", "x2", "y2"]

@@ -100,3 +100,22 @@ def test_class_agnostic_ap_by_size_and_recall_precision_at_the_cut():
     # kept at 0.5: four boxes, one on the ignore box -> 3 counted, 2 of them true
     assert (f["n_kept"], f["true_kept"], f["n_truth"]) == (3, 2, 3)
     assert f["recall"] == pytest.approx(2 / 3) and f["precision"] == pytest.approx(2 / 3)
+
+
+def test_class_agnostic_ranking_uses_the_sign_here_score_not_the_class_factor():
+    from signhunter.detect.evaluation import agnostic_figures
+
+    frames = pd.DataFrame({"segment": "g", "image": ["a"]})
+    truth = _box_rows([["a", 0, 0, 40, 40]])
+    # the true box is surely a sign of a doubtful class; the false one a sure class of a
+    # doubtful sign: by score (det x sign x class) the false one would rank first
+    dets = _box_rows(
+        [["a", 0, 0, 40, 40, 0.9, 1.0, 0.2], ["a", 100, 0, 140, 40, 0.5, 1.0, 1.0]],
+        det_score=None,
+        sign_score=None,
+        class_score=None,
+    )
+    dets["score"] = dets["det_score"] * dets["sign_score"] * dets["class_score"]
+    f = agnostic_figures(dets, truth, frames, cut=0.6)
+    assert f["ap50"] == pytest.approx(1.0)  # the true one first: precision 1 at recall 1
+    assert (f["n_kept"], f["true_kept"]) == (1, 1)  # 0.9 kept, 0.5 cut, whatever the class
