@@ -6,7 +6,9 @@ precision at detect's cut, on box-only sets (GTSDB, COCO, YOLO, VOC).
 
 ``--held-out-only`` scores only the blocks of each set that the model held out in training (the
 model's ``provenance.test_segments``, ``SET#KKK``; see docs/detector.md), so a set it trained on
-can be scored on images no model and no default was chosen on. Every other set is scored whole.
+can be scored on images no model and no default was chosen on; ``--split-model DIR`` takes the
+blocks of another model (to score an older model on the same images). Every other set is
+scored whole.
 Detects once per set at 0.05 (the precision-recall curve needs the tail) and prints a Markdown
 table (docs/results.md quotes it).
 """
@@ -22,7 +24,7 @@ from signhunter.detect.config import DetectConfig
 from signhunter.detect.evaluation import agnostic_figures
 from signhunter.detect.stage import detect
 from signhunter.detect.train import BLOCK_SEP, cut_blocks
-from signhunter.detect.weights import load_model
+from signhunter.detect.weights import load_model, read_info
 from signhunter.io.segments import read_survey
 from signhunter.tables import read_table, write_table
 
@@ -39,13 +41,14 @@ def held_out_frames(survey, test_segments: list[str], block_frames: int):
     return f.reset_index(drop=True), a.reset_index(drop=True)
 
 
-def score_set(path: Path, model, info, held_out_only: bool, cut: float, cache: Path | None):
+def score_set(path: Path, model, split_info, held_out_only: bool, cut: float, cache: Path | None):
     survey = read_survey([path])
     frames, ann = survey.frames, survey.annotations
     if held_out_only:
-        tc = info.provenance.get("train_config") or {}
+        prov = split_info.provenance
+        tc = prov.get("train_config") or {}
         frames, ann = held_out_frames(
-            survey, list(info.provenance.get("test_segments") or []), tc.get("block_frames", 50)
+            survey, list(prov.get("test_segments") or []), tc.get("block_frames", 50)
         )
     out = (
         None
@@ -75,6 +78,7 @@ def main(argv=None) -> int:
     ap.add_argument("--model", type=Path, default=None)
     ap.add_argument("--data", type=Path, action="append", default=None)
     ap.add_argument("--held-out-only", action="store_true")
+    ap.add_argument("--split-model", type=Path, default=None)
     ap.add_argument("--cut", type=float, default=DetectConfig().score_threshold)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
@@ -84,11 +88,12 @@ def main(argv=None) -> int:
 
     torch.set_num_threads(args.threads)
     model, info = load_model(args.model)
+    split_info = info if args.split_model is None else read_info(args.split_model)
     data = args.data or [Path("../shared/data/gtsdb-train")]
     rows, out = [], {}
     for path in data:
         t0 = time.perf_counter()
-        fig = score_set(path, model, info, args.held_out_only, args.cut, args.detections_dir)
+        fig = score_set(path, model, split_info, args.held_out_only, args.cut, args.detections_dir)
         fig["seconds"] = time.perf_counter() - t0
         out[str(path)] = fig
         rows.append((str(path), fig))

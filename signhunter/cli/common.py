@@ -88,8 +88,10 @@ def training_command(trainer: str, paths, params: dict) -> str:
 
 def read_sources(paths, weights=None):
     """``(survey, sources)`` of a trainer's paths: each path is one data source (its segments,
-    its mixing weight from ``weights``, default 1), named by the path as given."""
-    from signhunter.errors import ConfigError
+    its mixing weight from ``weights``, default 1), named by the path as given. Segment names
+    are unique across the paths (two sources that both hold ``seg_000`` get longer names, as
+    :func:`~signhunter.io.segments.find_segments` makes them for one call)."""
+    from signhunter.errors import ConfigError, InputError
     from signhunter.io.segments import find_segments, read_survey
 
     weights = list(weights or [])
@@ -100,8 +102,16 @@ def read_sources(paths, weights=None):
         )
     if any(w <= 0 for w in weights):
         raise ConfigError(f"--weight {weights}: expected positive weights")
-    groups = [find_segments([p]) for p in paths]
-    survey = read_survey([seg for g in groups for seg in g])
+    every = find_segments(paths)  # one call: names unique over all the paths
+    by_folder = {s.path.resolve(): s for s in every}
+    groups, seen = [], set()
+    for p in paths:
+        group = [by_folder[s.path.resolve()] for s in find_segments([p])]
+        if any(s.name in seen for s in group):
+            raise InputError("holds segments of an earlier path: give each source once", p)
+        seen.update(s.name for s in group)
+        groups.append(group)
+    survey = read_survey(every)
     sources = [
         (str(p), [seg.name for seg in g], w)
         for p, g, w in zip(paths, groups, weights or [1.0] * len(paths), strict=True)

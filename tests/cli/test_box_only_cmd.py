@@ -196,3 +196,16 @@ def test_detect_boxes_only_then_evaluate_detector_and_unboxed(data, tmp_path):
     )
     assert res.exit_code == 0, res.output
     assert "unboxed signs ignored by the loss" in res.output
+
+
+def test_two_sources_with_the_same_segment_names_stay_apart(tmp_path):
+    from signhunter.cli.common import read_sources
+
+    for world in ("a", "b"):
+        world_mod.write_world(tmp_path / world, n_segments=1, n_frames=2, seed=ord(world))
+    survey, sources = read_sources([tmp_path / "a", tmp_path / "b"], [1, 2])
+    names = [s for _, segs, _ in sources for s in segs]
+    assert len(set(names)) == 2, names  # both hold seg0: the names are made unique
+    for (_, segs, _), world in zip(sources, ("a", "b"), strict=True):
+        assert survey.roots[segs[0]] == tmp_path / world / "seg0"
+    assert survey.frames.groupby("segment").size().tolist() == [2, 2]
