@@ -21,6 +21,7 @@ import pandas as pd
 
 from signhunter.errors import InputError
 from signhunter.io.arts import fill_headings, normalise_heading
+from signhunter.io.boxsets import NO_HEADING
 from signhunter.io.images import JPEG_SUFFIXES, is_image_name, read_image
 from signhunter.io.naming import natural_key
 from signhunter.io.problems import SKIPS_FRAME, SKIPS_NOTHING, Problem
@@ -258,7 +259,7 @@ def read_exif_segment(
                     "camera_heading": None,
                     "width": info.width,
                     "height": info.height,
-                    "heading_source": "none",
+                    "heading_source": NO_HEADING,
                 }
             )
             continue
