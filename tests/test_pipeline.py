@@ -66,7 +66,13 @@ def test_run_writes_every_file(run_dir):
     tracks = tables.read_table(run_dir / "tracks.parquet", "tracks")
     signs = tables.read_table(run_dir / "signs.parquet", "signs")
     assert len(tracks) == len(dets)
-    assert len(signs) == tracks["track_id"].nunique() if len(tracks) else len(signs) == 0
+    # each sign condenses one (stitched) track: never more signs than tracks, never a
+    # detection counted twice, every sign seen in the frames its track spans
+    tracked = tracks[tracks["track_id"] >= 0]
+    assert len(signs) <= tracked["track_id"].nunique()
+    assert (signs["n_detections"] >= 1).all()
+    assert signs["n_detections"].sum() <= len(tracked)
+    assert (signs["first_frame"] <= signs["last_frame"]).all()
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert metrics["tp"] + metrics["fn"] == metrics["n_truth"] > 0
     assert metrics["tp"] + metrics["fp"] == len(signs)

@@ -6,6 +6,8 @@ A command appears in ``signhunter --help`` when it works, not before.
 from __future__ import annotations
 
 import importlib
+import inspect
+import re
 
 import typer
 
@@ -55,7 +57,29 @@ def build_app() -> typer.Typer:
 
     for name in COMMAND_MODULES:
         importlib.import_module(f"signhunter.cli.{name}").register(app)
+    _short_helps(app)
     return app
+
+
+def summary_line(doc: str | None, limit: int = 72) -> str:
+    """One line for a command list from a docstring: its first sentence, whitespace collapsed
+    (a hard-wrapped docstring would reach rich as line breaks mid-sentence), cut before its
+    first ':' or '(' where the sentence is longer than ``limit``."""
+    text = " ".join((doc or "").strip().split("\n\n")[0].split())
+    first = re.split(r"(?<=[.!?])\s", text, maxsplit=1)[0].rstrip(".")
+    if len(first) > limit:
+        first = re.split(r":\s|\s\(", first, maxsplit=1)[0]
+    return first
+
+
+def _short_helps(app: typer.Typer) -> None:
+    """Give every command (and sub-app) without one a ``short_help`` made by :func:`summary_line`;
+    the full docstring stays the command's own ``--help``."""
+    for info in app.registered_commands:
+        if info.short_help is None:
+            info.short_help = summary_line(info.help or inspect.getdoc(info.callback))
+    for group in app.registered_groups:
+        _short_helps(group.typer_instance)
 
 
 def main() -> None:

@@ -23,7 +23,9 @@ from signhunter.errors import SignhunterError
 
 
 def stderr_console() -> Console:
-    return Console(stderr=True, highlight=False)
+    """The console of every message: soft-wrapped, so a line that names a file (an error, a
+    skip) stays one line whatever the terminal's width, for a reader and for ``grep``."""
+    return Console(stderr=True, highlight=False, soft_wrap=True)
 
 
 def handle_errors(fn: Callable) -> Callable:

@@ -9,7 +9,7 @@ detection's truth is the annotation's ``sign_id``. Then, per segment and frame:
   threshold forbidden; one accumulator per segment, summed over segments ("OVERALL").
 * **HOTA, DetA, AssA** (Luiten et al., IJCV 2021) computed here following TrackEval's HOTA
   (global alignment score, Hungarian per frame on ``alignment * IoU``, averaged over
-  alpha = 0.05 .. 0.95); checked against TrackEval 1.3.0 on a seeded scene (docs/tracker.md).
+  alpha = 0.05 .. 0.95); pinned to TrackEval 1.3.0 by a test (tests/track/test_mot.py).
   motmetrics 1.4.0, the current release, has no HOTA, and TrackEval's package pulls GUI
   OpenCV and matplotlib into the environment, so it is not a dependency.
 

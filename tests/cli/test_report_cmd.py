@@ -2,32 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
+from report_run import build_run
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
 
-_BUILDER = Path(__file__).resolve().parents[1] / "report" / "conftest.py"
-
-
-def _builder():
-    """The hand-made run folder of tests/report (one definition, shared)."""
-    name = "_signhunter_report_run_builder"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, _BUILDER)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module  # dataclasses look their module up while it loads
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
 
 @pytest.fixture
 def run(tmp_path):
-    return _builder().build_run(tmp_path)
+    return build_run(tmp_path)
 
 
 def _invoke(*args):
@@ -48,7 +32,7 @@ def test_default_output_is_in_the_run_folder(run):
 
 
 def test_output_option_and_missing_files_in_the_summary(tmp_path):
-    r = _builder().build_run(tmp_path, metrics=False, matches=False)
+    r = build_run(tmp_path, metrics=False, matches=False)
     out = tmp_path / "page.html"
     result = _invoke(r.path, "-o", out, "--title", "Route 7")
     assert result.exit_code == 0, result.output

@@ -1,18 +1,13 @@
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import cv2
 import numpy as np
 import pytest
+from track_helpers import two_signs
 from typer.testing import CliRunner
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "track"))
-from track_helpers import two_signs  # noqa: E402
-
-from signhunter.cli.app import build_app  # noqa: E402
-from signhunter.tables import read_table, write_table  # noqa: E402
+from signhunter.cli.app import build_app
+from signhunter.tables import read_table, write_table
 
 
 @pytest.fixture

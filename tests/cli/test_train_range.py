@@ -2,22 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
-from pathlib import Path
 
+import detect_world as world_mod
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
-
-_spec = importlib.util.spec_from_file_location(
-    "detect_world", Path(__file__).parent.parent / "detect" / "conftest.py"
-)
-world_mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(world_mod)
 
 runner = CliRunner()
 TINY = ["--fpn-channels", "16", "--head-convs", "1", "--crop", "64x64", "--steps", "1"]

@@ -1,12 +1,12 @@
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 import pickle
 from dataclasses import replace
 from pathlib import Path
 
+import detect_world as world_mod
 import numpy as np
 import pandas as pd
 import pytest
@@ -28,12 +28,6 @@ from signhunter.detect.classifier import (
 )
 from signhunter.detect.config import AGNOSTIC, ClassifierTrainConfig, DetectConfig
 from signhunter.errors import ModelError
-
-_spec = importlib.util.spec_from_file_location(
-    "detect_world", Path(__file__).with_name("conftest.py")
-)
-world_mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(world_mod)
 
 TINY = ClassifierConfig(classes=world_mod.CLASSES, crop_px=16, widths=(8, 16))
 FAST = ClassifierTrainConfig(

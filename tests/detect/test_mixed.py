@@ -3,9 +3,9 @@ out of the loss, sources are mixed by weight, box-only sets split in blocks."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
+import detect_world as world_mod
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,12 +14,6 @@ import torch
 from signhunter.detect.builders import build_model
 from signhunter.detect.data import FrameSample, TrainViews, view_tensors
 from signhunter.detect.train import cut_blocks, split_sources, unboxed_regions
-
-_spec = importlib.util.spec_from_file_location(
-    "detect_world", Path(__file__).with_name("conftest.py")
-)
-world_mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(world_mod)
 
 
 def _model():

@@ -1,17 +1,11 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-from pathlib import Path
 
+import detect_world as world_mod
 import pytest
 import torch
 
-_spec = importlib.util.spec_from_file_location(
-    "detect_world", Path(__file__).with_name("conftest.py")
-)
-world_mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(world_mod)
 tiny_config = world_mod.tiny_config
 
 

@@ -8,12 +8,11 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 import pytest
+from detect_world import FOCAL, SIGN_M, H, W, project
 
 from signhunter.detect import ranging
 from signhunter.detect.ranging import RangeConfig, RangeModel
 from signhunter.errors import ConfigError, ModelError
-
-from .conftest import FOCAL, SIGN_M, H, W, project
 
 
 def test_fit_recovers_k_and_focal_of_the_pinhole_world(world):

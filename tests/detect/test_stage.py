@@ -1,8 +1,8 @@
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
+import detect_world as world_mod
 import numpy as np
 import pandas as pd
 import pytest
@@ -10,12 +10,6 @@ import pytest
 from signhunter import tables
 from signhunter.detect.config import DetectConfig
 from signhunter.detect.stage import detect
-
-_spec = importlib.util.spec_from_file_location(
-    "detect_world", Path(__file__).with_name("conftest.py")
-)
-world_mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(world_mod)
 
 ALL = DetectConfig(score_threshold=0.0, num_workers=0, chunk_frames=3)  # random weights: keep all
 

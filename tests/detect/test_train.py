@@ -1,21 +1,14 @@
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
+import detect_world as world_mod
 import pytest
 import torch
 from safetensors.torch import load_file
 
 from signhunter.detect.config import TrainConfig
 from signhunter.detect.train import train_detector
-
-_spec = importlib.util.spec_from_file_location(
-    "detect_world", Path(__file__).with_name("conftest.py")
-)
-world_mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(world_mod)
 
 TC = TrainConfig(
     steps=4,

@@ -22,8 +22,8 @@ INCH = 0.0254
 
 @pytest.fixture(scope="module")
 def arts_counts() -> dict[str, int]:
-    if not ARTS_JSON.exists():  # the constant in the module is the copy we ship
-        return dict(cat.ARTS_V2_COUNTS)
+    if not ARTS_JSON.exists():  # the package data is the copy we ship
+        return cat.arts_v2_counts()
     return json.loads(ARTS_JSON.read_text())["counts"]
 
 
@@ -35,7 +35,7 @@ def test_at_least_60_unique_codes_in_fixed_order():
 
 
 def test_module_copy_of_counts_equals_the_json(arts_counts):
-    assert cat.ARTS_V2_COUNTS == arts_counts
+    assert cat.arts_v2_counts() == arts_counts
     assert sum(arts_counts.values()) == cat.ARTS_TOP50_ANNOTATIONS
 
 
@@ -134,3 +134,16 @@ def test_no_table_is_built_at_import():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "0"
+
+
+def test_the_package_data_holds_every_field_a_class_needs():
+    """Each row of synth/data/catalogue.json names a known shape, scheme and post height."""
+    from importlib.resources import files
+
+    doc = json.loads(files("signhunter.synth").joinpath("data/catalogue.json").read_text())
+    assert set(doc["schemes"]) == set(cat.schemes())
+    for row in doc["classes"]:
+        assert {"code", "name", "family", "shape", "width_in", "height_in"} <= set(row)
+        assert row["shape"] in cat.SHAPES and row["scheme"] in doc["schemes"], row["code"]
+        assert isinstance(row.get("post", "rural"), (str, float)), row["code"]
+    assert len(doc["classes"]) == len(cat.catalogue())

@@ -118,9 +118,22 @@ def test_deterministic_without_rng_and_with_a_seed():
 
 
 def test_rng_picks_route_numbers():
+    """A seeded face carries one of the shield's legends (the canonical one or a variant),
+    each of them over a few seeds: every worn face is nearest to the clean face of its legend."""
     c = get_class("M1-4")
-    seen = {render_face(c, 64, np.random.default_rng(s))[..., :3].tobytes() for s in range(12)}
-    assert len(seen) > 1
+    legends = (c.legend, *c.variants)
+    clean = {
+        legend: render_face(dataclasses.replace(c, legend=legend, variants=()), 64)[..., :3].astype(
+            int
+        )
+        for legend in legends
+    }
+    assert len({v.tobytes() for v in clean.values()}) == len(legends)  # numbers drawn apart
+    nearest = set()
+    for s in range(24):
+        face = render_face(c, 64, np.random.default_rng(s))[..., :3].astype(int)
+        nearest.add(min(legends, key=lambda legend: np.abs(face - clean[legend]).sum()))
+    assert nearest == set(legends)
 
 
 def test_distinct_classes_differ(pair_diffs):

@@ -19,16 +19,29 @@ def test_frames_are_drawn_at_the_asked_size_and_repeat_exactly():
         assert fa.image.std() > 10  # sky, ground, road: not a flat picture
 
 
-def test_annotated_boxes_hold_a_drawn_sign():
-    """Inside a box the picture differs from the same spot without signs (sign faces drawn)."""
+def test_annotated_boxes_hold_a_drawn_sign(monkeypatch):
+    """The same frames drawn again without the sign faces (same randomness) differ inside
+    every annotated box: the box is where a face was drawn, not a guess near it."""
+    import signhunter.synth.generate as generate
+
     cfg = SynthConfig(segments=3, frames=8, seed=1, width=640, height=360)
+    drawn = _frames(cfg)
+    build = generate.build_scene
+
+    def faceless(*args):
+        scene = build(*args)
+        scene.prims[:] = [p for p in scene.prims if not (p.texture and p.texture[0] == "face")]
+        return scene
+
+    monkeypatch.setattr(generate, "build_scene", faceless)
+    blank = _frames(cfg)
     checked = 0
-    for _sv, fr in simulate(cfg, render=True):
+    for (_, fr), (_, fb) in zip(drawn, blank, strict=True):
+        changed = np.abs(fr.image.astype(int) - fb.image.astype(int)).max(axis=2) > 12
         for o in fr.objects:
             x1, y1, x2, y2 = (int(round(o[k])) for k in ("x1", "y1", "x2", "y2"))
             if x2 - x1 < 6 or y2 - y1 < 6:
                 continue
-            patch = fr.image[y1:y2, x1:x2].astype(float)
-            assert patch.std() > 3.0 or abs(patch.mean() - fr.image.mean()) > 5
+            assert changed[y1:y2, x1:x2].mean() > 0.3, (o["label"], (x1, y1, x2, y2))
             checked += 1
-    assert checked > 0
+    assert checked >= 10

@@ -28,13 +28,18 @@ def test_spacing_runs_from_standing_still_to_about_25_m(world):
 
 
 def test_town_drive_turns_ninety_degrees(world):
+    """An intersection turn: the signed heading changes by 90 +- 5 degrees within ten frames
+    and is steady (+- 3 degrees) for the five frames after it."""
     p = world["poses"]
-    town = p[p["environment"] == "town"]
-    turned = np.abs(angle_diff_deg(town["true_heading"].iloc[-1], town["true_heading"].iloc[0]))
-    per_step = np.abs(
-        angle_diff_deg(town["true_heading"].values[1:], town["true_heading"].values[:-1])
-    )
-    assert per_step.cumsum().max() > 80.0 or turned > 80.0
+    town = p[p["environment"] == "town"]["true_heading"].to_numpy()
+    cum = np.concatenate([[0.0], np.cumsum(angle_diff_deg(town[1:], town[:-1]))])
+    turns = [
+        (i, j)
+        for i in range(len(cum))
+        for j in range(i + 1, min(i + 11, len(cum) - 5))
+        if abs(abs(cum[j] - cum[i]) - 90.0) <= 5.0 and np.ptp(cum[j : j + 6]) <= 3.0
+    ]
+    assert turns
 
 
 def test_recorded_gps_and_heading_have_metre_and_degree_errors(world):

@@ -47,3 +47,29 @@ def test_hota_on_a_hand_case():
     h = hota(frames)
     assert h["deta"] == pytest.approx(1.0) and h["assa"] == pytest.approx(0.5)
     assert h["hota"] == pytest.approx(np.sqrt(0.5))
+
+
+def test_hota_over_the_alphas_pinned_to_trackeval():
+    """Two objects over four frames, an identity switch and one half-overlapping match; the
+    expected values worked by hand, and TrackEval 1.3.0's HOTA gives the same three figures
+    (0.756531, 0.864662, 0.661988: ``HOTA().eval_sequence`` on these frames).
+
+    frames: (g0 t0, g1 t1) twice at similarity 1; g0 t2 at 1; g1 t1 at 0.5. Counts: g0 3,
+    g1 3; t0 2, t1 3, t2 1. At the ten alphas <= 0.5 all six pairs match: DetA 1, AssA =
+    (2 * 2/3 + 3 * 3/3 + 1 * 1/3) / 6 = 7/9. At the nine alphas > 0.5 the half match is a miss
+    and a false positive: DetA 5/7, AssA = (2 * 2/3 + 2 * 2/4 + 1 * 1/3) / 5 = 8/15.
+    """
+    eye = np.eye(2)
+    frames = [
+        (np.array([0, 1]), np.array([0, 1]), eye),
+        (np.array([0, 1]), np.array([0, 1]), eye),
+        (np.array([0]), np.array([2]), np.array([[1.0]])),
+        (np.array([1]), np.array([1]), np.array([[0.5]])),
+    ]
+    h = hota(frames)
+    assert h["deta"] == pytest.approx((10 * 1 + 9 * 5 / 7) / 19)
+    assert h["assa"] == pytest.approx((10 * 7 / 9 + 9 * 8 / 15) / 19)
+    assert h["hota"] == pytest.approx((10 * np.sqrt(7 / 9) + 9 * np.sqrt(5 / 7 * 8 / 15)) / 19)
+    assert (h["hota"], h["deta"], h["assa"]) == pytest.approx(
+        (0.756531, 0.864662, 0.661988), abs=1e-6
+    )

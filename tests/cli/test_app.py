@@ -1,0 +1,44 @@
+"""The command list of ``signhunter --help``: one short line a command, the rest in its own help."""
+
+from __future__ import annotations
+
+import pytest
+from typer.testing import CliRunner
+
+from signhunter.cli.app import build_app, summary_line
+
+
+def test_summary_line_is_the_first_sentence_on_one_line():
+    doc = (
+        "Write an HTML report of a run: end-to-end counts, the GPS error\n"
+        "    distribution and a map.\n\n    More."
+    )
+    assert summary_line(doc) == "Write an HTML report of a run"
+    assert summary_line("Condense each track\n    into one sign. Then more.") == (
+        "Condense each track into one sign"
+    )
+    assert summary_line(None) == ""
+
+
+def _commands(app):
+    yield from app.registered_commands
+    for group in app.registered_groups:
+        yield from _commands(group.typer_instance)
+
+
+def test_every_command_has_a_one_line_summary():
+    infos = list(_commands(build_app()))
+    assert len(infos) >= 16  # 11 commands + evaluate-detector + 5 trainers, less nothing
+    for info in infos:
+        assert info.short_help and "\n" not in info.short_help, info.name
+        assert len(info.short_help) <= 80, (info.name, info.short_help)
+
+
+@pytest.mark.parametrize("width", ["80", "120"])
+def test_help_lists_each_command_beside_its_summary(width):
+    app = build_app()
+    out = CliRunner().invoke(app, ["--help"], env={"COLUMNS": width}).output
+    lines = out.splitlines()
+    for info in app.registered_commands:
+        line = next(line for line in lines if line.strip("│ ").startswith(info.name + " "))
+        assert info.short_help.split()[0] in line, (info.name, line)
