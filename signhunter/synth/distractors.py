@@ -15,7 +15,7 @@ import numpy as np
 
 from signhunter.errors import unknown_name
 from signhunter.synth.catalogue import BLACK, BLUE, GREEN, ORANGE, RED, WHITE, YELLOW
-from signhunter.synth.faces import _fill, _fit_text, _rounded_rect, _text_lines
+from signhunter.synth.drawing import fill, fit_text, rounded_rect, text_lines
 
 DISTRACTORS: tuple[str, ...] = (
     "billboard",
@@ -76,75 +76,75 @@ def render_distractor(kind: str, height_px: int, rng: np.random.Generator):
     full = np.array([(0, 0), (w, 0), (w, h), (0, h)], float)
     if kind == "private_warning":  # a yellow diamond that is not a MUTCD sign
         poly = np.array([(w / 2, 0), (w, h / 2), (w / 2, h), (0, h / 2)], float)
-        _fill(alpha, poly, 255)
+        fill(alpha, poly, 255)
         bg = _pick(rng, (YELLOW, FYG_LIKE, ORANGE))
         rgb[:] = bg
-        _fill(rgb, poly * 0.94 + (0.03 * w, 0.03 * h), BLACK)
-        _fill(rgb, poly * 0.9 + (0.05 * w, 0.05 * h), bg)
+        fill(rgb, poly * 0.94 + (0.03 * w, 0.03 * h), BLACK)
+        fill(rgb, poly * 0.9 + (0.05 * w, 0.05 * h), bg)
         text = _pick(
             rng, ("SLOW\nCHILDREN\nAT PLAY", "CAUTION\nKIDS", "DRIVE\nLIKE YOUR\nKIDS\nLIVE HERE")
         )
-        _text_lines(rgb, text, (0.27 * w, 0.27 * h, 0.73 * w, 0.73 * h), BLACK)
+        text_lines(rgb, text, (0.27 * w, 0.27 * h, 0.73 * w, 0.73 * h), BLACK)
     else:
         r = 0.05 * s if kind in ("licence_plate", "posted_land", "house_number") else 0.0
-        poly = _rounded_rect(0, 0, w, h, r) if r > 0 else full
-        _fill(alpha, poly, 255)
+        poly = rounded_rect(0, 0, w, h, r) if r > 0 else full
+        fill(alpha, poly, 255)
         if kind == "licence_plate":  # Vermont: green legend on white, green border
             rgb[:] = WHITE
             _frame(rgb, GREEN, 0.04 * s)
-            _fit_text(rgb, "VERMONT", (0.2 * w, 0.05 * h, 0.8 * w, 0.25 * h), GREEN)
+            fit_text(rgb, "VERMONT", (0.2 * w, 0.05 * h, 0.8 * w, 0.25 * h), GREEN)
             plate = "".join(_pick(rng, "ABCDEFGHJKLMNPRSTUVWXYZ0123456789") for _ in range(6))
-            _fit_text(rgb, plate[:3] + " " + plate[3:], (0.06 * w, 0.3 * h, 0.94 * w, 0.82 * h),
+            fit_text(rgb, plate[:3] + " " + plate[3:], (0.06 * w, 0.3 * h, 0.94 * w, 0.82 * h),
                       GREEN, 0.95)  # fmt: skip
-            _fit_text(rgb, "GREEN MOUNTAIN STATE", (0.15 * w, 0.84 * h, 0.85 * w, 0.97 * h), GREEN)
+            fit_text(rgb, "GREEN MOUNTAIN STATE", (0.15 * w, 0.84 * h, 0.85 * w, 0.97 * h), GREEN)
         elif kind == "billboard":
             bg = _pick(rng, _PALETTE)
             rgb[:] = bg
             band = _pick(rng, _PALETTE)
             rgb[int(0.7 * h) :] = band
-            _fit_text(rgb, _pick(rng, _BILLBOARD), (0.05 * w, 0.1 * h, 0.95 * w, 0.6 * h),
+            fit_text(rgb, _pick(rng, _BILLBOARD), (0.05 * w, 0.1 * h, 0.95 * w, 0.6 * h),
                       _contrast(bg))  # fmt: skip
-            _fit_text(rgb, _pick(rng, ("EXIT 1 MILE", "NEXT RIGHT", "OPEN 24 HRS", "802-555-0142")),
+            fit_text(rgb, _pick(rng, ("EXIT 1 MILE", "NEXT RIGHT", "OPEN 24 HRS", "802-555-0142")),
                       (0.2 * w, 0.72 * h, 0.8 * w, 0.96 * h), _contrast(band))  # fmt: skip
         elif kind == "business_sign":
             bg = _pick(rng, _PALETTE)
             rgb[:] = bg
             fg = _contrast(bg)
             _frame(rgb, fg, 0.04 * s)
-            _text_lines(rgb, _pick(rng, _BUSINESS) + _pick(rng, ("", "\nOPEN", "\nNEXT LEFT")),
+            text_lines(rgb, _pick(rng, _BUSINESS) + _pick(rng, ("", "\nOPEN", "\nNEXT LEFT")),
                         (0.08 * w, 0.1 * h, 0.92 * w, 0.9 * h), fg)  # fmt: skip
         elif kind == "yard_sale":
             bg = _pick(rng, (YELLOW, ORANGE, (250, 90, 160), WHITE, FYG_LIKE))
             rgb[:] = bg
-            _text_lines(rgb, _pick(rng, ("YARD\nSALE", "GARAGE\nSALE", "TAG SALE\nSAT")),
+            text_lines(rgb, _pick(rng, ("YARD\nSALE", "GARAGE\nSALE", "TAG SALE\nSAT")),
                         (0.06 * w, 0.05 * h, 0.94 * w, 0.7 * h), BLACK)  # fmt: skip
-            _fill(rgb, np.array([(0.2, 0.78), (0.6, 0.78), (0.6, 0.72), (0.8, 0.84), (0.6, 0.96),
+            fill(rgb, np.array([(0.2, 0.78), (0.6, 0.78), (0.6, 0.72), (0.8, 0.84), (0.6, 0.96),
                                  (0.6, 0.9), (0.2, 0.9)]) * (w, h), BLACK)  # fmt: skip
         elif kind == "real_estate":
             bg = _pick(rng, (RED, BLUE, WHITE, GREEN))
             rgb[:] = WHITE
             rgb[: int(0.35 * h)] = bg
-            _fit_text(rgb, "FOR SALE", (0.08 * w, 0.05 * h, 0.92 * w, 0.3 * h), _contrast(bg))
-            _text_lines(rgb, "REALTY\n802-555-0117", (0.1 * w, 0.42 * h, 0.9 * w, 0.92 * h), BLACK)
+            fit_text(rgb, "FOR SALE", (0.08 * w, 0.05 * h, 0.92 * w, 0.3 * h), _contrast(bg))
+            text_lines(rgb, "REALTY\n802-555-0117", (0.1 * w, 0.42 * h, 0.9 * w, 0.92 * h), BLACK)
         elif kind == "posted_land":  # orange/yellow POSTED cards on trees and fences
             bg = _pick(rng, (YELLOW, ORANGE, WHITE))
             rgb[:] = bg
-            _text_lines(rgb, "POSTED\nPRIVATE PROPERTY\nNO HUNTING\nOR TRESPASSING",
+            text_lines(rgb, "POSTED\nPRIVATE PROPERTY\nNO HUNTING\nOR TRESPASSING",
                         (0.06 * w, 0.06 * h, 0.94 * w, 0.94 * h), BLACK)  # fmt: skip
         elif kind == "house_number":
             bg = _pick(rng, (GREEN, BLUE, BLACK, WHITE))
             rgb[:] = bg
-            _fit_text(rgb, str(int(rng.integers(1, 2000))), (0.08 * w, 0.1 * h, 0.92 * w, 0.9 * h),
+            fit_text(rgb, str(int(rng.integers(1, 2000))), (0.08 * w, 0.1 * h, 0.92 * w, 0.9 * h),
                       _contrast(bg))  # fmt: skip
         elif kind == "gas_price":
             rgb[:] = WHITE
             top = _pick(rng, (RED, BLUE, GREEN))
             rgb[: int(0.3 * h)] = top
-            _fit_text(rgb, _pick(rng, ("GAS", "FUEL", "DIESEL")),
+            fit_text(rgb, _pick(rng, ("GAS", "FUEL", "DIESEL")),
                       (0.1 * w, 0.05 * h, 0.9 * w, 0.25 * h), WHITE)  # fmt: skip
             prices = "\n".join(f"{3 + rng.uniform(0, 1.5):.2f}" for _ in range(3))
             rgb[int(0.32 * h) :, int(0.06 * w) : int(0.94 * w)] = BLACK
-            _text_lines(rgb, prices, (0.1 * w, 0.34 * h, 0.9 * w, 0.97 * h), (250, 60, 40))
+            text_lines(rgb, prices, (0.1 * w, 0.34 * h, 0.9 * w, 0.97 * h), (250, 60, 40))
     # Sun and weather: a small colour shift per instance.
     out = rgb.astype(np.float32) * (1 + rng.normal(0, 0.04, 3).astype(np.float32))
     rgb = out.clip(0, 255).astype(np.uint8)

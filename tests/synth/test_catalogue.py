@@ -13,7 +13,9 @@ import pytest
 
 from signhunter.errors import ConfigError
 from signhunter.synth import catalogue as cat
-from signhunter.synth.faces import LAYOUTS, SHAPE_NAMES, SYMBOLS
+from signhunter.synth.drawing import SHAPE_NAMES
+from signhunter.synth.faces import LAYOUTS
+from signhunter.synth.symbols import SYMBOLS
 
 # ../shared/data beside the repository (the team's shared data folder)
 ARTS_JSON = Path(__file__).resolve().parents[3] / "shared" / "data" / "arts-v2-classes.json"

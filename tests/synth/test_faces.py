@@ -12,14 +12,8 @@ import pytest
 from signhunter.errors import ConfigError
 from signhunter.synth.catalogue import catalogue, get_class
 from signhunter.synth.distractors import DISTRACTORS, SIZES, render_distractor
-from signhunter.synth.faces import (
-    SHAPE_NAMES,
-    face_size,
-    outline_area_fraction,
-    outline_mask,
-    render_back,
-    render_face,
-)
+from signhunter.synth.drawing import SHAPE_NAMES, outline_area_fraction, outline_mask
+from signhunter.synth.faces import face_size, render_back, render_face
 
 R2 = math.sqrt(2)
 L_BLADE, T_BLADE = 48.0, 9.0  # crossbuck blade length and width (in)
