@@ -110,6 +110,7 @@ def train_classifier_command(
     from rich.markup import escape
 
     from signhunter.detect.train_classifier import train_classifier
+    from signhunter.synth.renderers import catalogue_renderers
 
     console = stderr_console()
     split = detector_split(out)
@@ -166,6 +167,7 @@ def train_classifier_command(
             command=command_line(paths, params),
             negatives=mined,
             sources=sources,
+            renderers=catalogue_renderers(),
         )
     acc = "-" if result.accuracy is None else f"{result.accuracy:.3f}"
     console.print(

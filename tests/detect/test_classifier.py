@@ -28,6 +28,7 @@ from signhunter.detect.classifier import (
 )
 from signhunter.detect.config import AGNOSTIC, ClassifierTrainConfig, DetectConfig
 from signhunter.errors import ModelError
+from signhunter.synth.renderers import catalogue_renderers
 
 TINY = ClassifierConfig(classes=world_mod.CLASSES, crop_px=16, widths=(8, 16))
 FAST = ClassifierTrainConfig(
@@ -105,8 +106,9 @@ def trained(tmp_path_factory):
     out = tmp_path_factory.mktemp("clf_model")
     torch.set_num_threads(1)
     result = train_classifier(
-        survey.frames, survey.annotations, survey.roots, out, TINY, FAST, command="cmd x"
-    )
+        survey.frames, survey.annotations, survey.roots, out, TINY, FAST, command="cmd x",
+        renderers=catalogue_renderers(),
+    )  # fmt: skip
     return survey, out, result
 
 
@@ -277,12 +279,14 @@ def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(t
 
 
 def test_rendered_catalogue_faces_fill_a_canvas_as_an_annotated_box_does():
-    from signhunter.detect.train_classifier import CANVAS, render_canvases
+    from signhunter.detect.classifier_crops import CANVAS, render_canvases
 
     p = round(TINY.crop_px * CANVAS)
     backgrounds = np.full((2, 3, p, p), 90, np.uint8)
     classes = ("R1-1", "not-a-catalogue-code", "W1-1")
-    r = render_canvases(classes, backgrounds, 3, TINY, np.random.default_rng(0))
+    r = render_canvases(
+        catalogue_renderers(), classes, backgrounds, 3, TINY, np.random.default_rng(0)
+    )
     assert r.pixels.shape == (6, 3, p, p) and list(r.labels) == [0, 0, 0, 2, 2, 2]
     assert r.names == ["R1-1"] * 3 + ["W1-1"] * 3
     box_px = p / CANVAS / (1 + 2 * TINY.context)  # the box's longer side in a canvas
@@ -299,14 +303,16 @@ def test_training_with_rendered_faces_covers_the_catalogue(trained, tmp_path):
 
     survey, _, _ = trained
     fast = replace(FAST, epochs=1, renders_per_class=1)
+    drawn = catalogue_renderers()
     r = train_classifier(survey.frames, survey.annotations, survey.roots, tmp_path,
-                         replace(TINY, classes=()), fast)  # fmt: skip
+                         replace(TINY, classes=()), fast, renderers=drawn)  # fmt: skip
     assert r.classes == (*sorted(set(class_codes()) | set(world_mod.CLASSES)), BACKGROUND)
     assert r.n_rendered == len(class_codes()) and r.n_test_unseen == 0
 
 
 def test_mined_false_positives_train_the_background_and_score_its_rejection(trained, tmp_path):
-    from signhunter.detect.train_classifier import negative_boxes, train_classifier
+    from signhunter.detect.classifier_crops import negative_boxes
+    from signhunter.detect.train_classifier import train_classifier
 
     survey, _, _ = trained
     ann = survey.annotations
@@ -330,7 +336,7 @@ def test_mined_false_positives_train_the_background_and_score_its_rejection(trai
 
 def test_refined_boxes_read_the_shares_of_the_crop_square():
     from signhunter.detect.classifier import refined_boxes
-    from signhunter.detect.train_classifier import box_targets
+    from signhunter.detect.classifier_augment import box_targets
 
     box = np.array([[10.0, 20.0, 30.0, 60.0]])
     side = 40 * (1 + 2 * 0.15)  # the crop square: max(w, h) with the context, centre (20, 40)
