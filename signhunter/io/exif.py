@@ -20,12 +20,12 @@ from pathlib import Path
 import pandas as pd
 
 from signhunter.errors import InputError
-from signhunter.io.arts import fill_headings, normalise_heading
 from signhunter.io.boxsets import NO_HEADING
 from signhunter.io.images import JPEG_SUFFIXES, is_image_name, read_image
 from signhunter.io.naming import natural_key
 from signhunter.io.problems import SKIPS_FRAME, SKIPS_NOTHING, Problem
 from signhunter.io.rows import annotations_frame, frames_frame
+from signhunter.io.trajectory import fill_headings, normalise_heading
 
 GPS_IFD = 0x8825
 EXIF_IFD = 0x8769

@@ -496,7 +496,7 @@ def _collect(cfg: SynthConfig, out: Path | None, progress: Progress | None) -> d
                 )
             cur_views.extend(_view_rows(sv, fr))
             if writer is not None:
-                from signhunter.io.arts import annotation_xml
+                from signhunter.io.arts_xml import annotation_xml
 
                 xml = annotation_xml(
                     f"{stem}.jpg",

@@ -1,7 +1,7 @@
 """Writing a synthetic survey in the ARTS v2 layout, plus the truth beside it.
 
 ``OUT/<segment>/Annotations/<frame>.xml`` and ``OUT/<segment>/JPEGImages/<frame>.jpg``, written
-through :func:`signhunter.io.arts.annotation_xml` so the ARTS reader reads them back with no
+through :func:`signhunter.io.arts_xml.annotation_xml` so the ARTS reader reads them back with no
 special case. A segment is written into a hidden temporary folder and renamed into place when
 complete, so an interrupted run never leaves a half segment that a reader would trust.
 """

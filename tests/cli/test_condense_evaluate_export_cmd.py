@@ -158,7 +158,7 @@ def test_shell_pipeline_condense_then_evaluate_through_stdio(runner, app, tmp_pa
 def test_evaluate_against_an_arts_segment_folder(runner, app, tmp_path):
     from PIL import Image
 
-    from signhunter.io.arts import annotation_xml
+    from signhunter.io.arts_xml import annotation_xml
 
     seg = tmp_path / "survey" / "seg"
     (seg / "Annotations").mkdir(parents=True)

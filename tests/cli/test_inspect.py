@@ -8,7 +8,7 @@ from PIL import Image
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
-from signhunter.io.arts import annotation_xml
+from signhunter.io.arts_xml import annotation_xml
 from signhunter.tables import read_table
 
 # shared/ lies beside the repository (in CI too); /work/shared where this checkout moved

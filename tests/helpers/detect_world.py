@@ -24,7 +24,7 @@ def write_world(root, n_segments=2, n_frames=6, seed=0, lat0=44.0, lon0=-73.0):
     import cv2
 
     from signhunter.geo import offset_to_position, position_to_offset
-    from signhunter.io.arts import annotation_xml
+    from signhunter.io.arts_xml import annotation_xml
 
     rng = np.random.default_rng(seed)
     paths = []

@@ -183,7 +183,7 @@ def build_run(
                 }
             )
     if arts_truth:  # the segment folders' own ARTS annotations, as a survey holds them
-        from signhunter.io.arts import annotation_xml
+        from signhunter.io.arts_xml import annotation_xml
 
         ann = pd.DataFrame(ann_rows)
         for (seg, image), g in ann.groupby(["segment", "image"]):

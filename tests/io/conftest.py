@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 from PIL.TiffImagePlugin import IFDRational
 
-from signhunter.io.arts import annotation_xml
+from signhunter.io.arts_xml import annotation_xml
 
 W, H = 64, 48
 

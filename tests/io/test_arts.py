@@ -7,13 +7,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from signhunter.io.arts import (
-    FrameRejected,
-    annotation_xml,
-    normalise_heading,
-    parse_annotation_xml,
-    read_arts_segment,
-)
+from signhunter.io.arts import read_arts_segment
+from signhunter.io.arts_xml import FrameRejected, annotation_xml, parse_annotation_xml
+from signhunter.io.trajectory import normalise_heading
 from signhunter.tables import to_arrow
 
 # the example of docs/inputs.md and the design notes, verbatim in structure
@@ -551,7 +547,7 @@ def test_round_trip_through_a_segment_on_disk(tmp_path, mk):
 
 
 def test_location_none_is_a_box_only_object_and_round_trips():
-    from signhunter.io.arts import annotation_xml
+    from signhunter.io.arts_xml import annotation_xml
 
     objs = _obj(id_="<id>photo#0</id>", loc="<location>none</location>") + _obj()
     ann = parse_annotation_xml(_xml(objects=objs).encode(), "a.xml")
