@@ -542,7 +542,8 @@ def generate(
 
     Same config, same bytes. ``progress(done, total, segment)`` is called after every frame.
     """
-    from signhunter.synth.writer import prepare_out, write_json, write_parquet
+    from signhunter.synth.writer import prepare_out, write_json
+    from signhunter.tables import empty_frame, write_table
 
     out = Path(out_dir)
     prepare_out(out, overwrite)
@@ -550,10 +551,12 @@ def generate(
     tables = _collect(cfg, out, progress)
     seconds = time.perf_counter() - t0
     meta = {"synth": cfg.to_dict()}
-    write_parquet(tables["signs"], out / "truth" / "signs.parquet", meta)
-    write_parquet(tables["poses"], out / "truth" / "poses.parquet", meta)
-    write_parquet(tables["views"], out / "truth" / "views.parquet", meta)
-    write_parquet(tables["annotations"], out / "truth" / "annotations.parquet", meta)
+    (out / "truth").mkdir(parents=True, exist_ok=True)
+    for name in ("signs", "poses", "views", "annotations"):
+        kind, df = f"truth_{name}", tables[name]
+        if df.empty and not len(df.columns):  # nothing of that kind in the world
+            df = empty_frame(kind)
+        write_table(df, out / "truth" / f"{name}.parquet", kind, meta)
     write_json(
         out / "synth.json",
         {

@@ -13,12 +13,8 @@ import os
 import shutil
 from pathlib import Path
 
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
-
 from signhunter.errors import InputError
-from signhunter.tables import atomic_write, atomic_write_text
+from signhunter.tables import atomic_write_text
 
 
 class SegmentWriter:
@@ -55,17 +51,6 @@ def prepare_out(out: Path, overwrite: bool) -> None:
     if out.exists() and any(out.iterdir()) and not overwrite:
         raise InputError("folder is not empty; choose a new one or pass --overwrite", out)
     out.mkdir(parents=True, exist_ok=True)
-
-
-def write_parquet(df: pd.DataFrame, path: Path, metadata: dict | None = None) -> None:
-    table = pa.Table.from_pandas(df.reset_index(drop=True), preserve_index=False)
-    meta = dict(table.schema.metadata or {})
-    meta.pop(b"pandas", None)
-    if metadata:
-        meta[b"signhunter"] = json.dumps(metadata, sort_keys=True).encode()
-    table = table.replace_schema_metadata(meta)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda f: pq.write_table(table, f))
 
 
 def write_json(path: Path, data: dict) -> None:

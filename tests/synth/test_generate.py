@@ -90,3 +90,19 @@ def test_config_checks_values():
     assert parse_size("320x180") == (320, 180)
     with pytest.raises(ConfigError, match="WIDTHxHEIGHT"):
         parse_size("big")
+
+
+def test_truth_tables_are_written_through_their_schemas(tiny):
+    """Each truth file is a declared table: tagged with its kind, read back by read_table, and
+    its declared columns first (extra columns kept)."""
+    from signhunter.schema import get_schema
+    from signhunter.tables import read_table
+
+    out, _ = tiny
+    for name in ("signs", "poses", "views", "annotations"):
+        kind = f"truth_{name}"
+        df = read_table(out / "truth" / f"{name}.parquet", kind)
+        assert df.attrs["signhunter"]["table"] == kind
+        assert df.attrs["signhunter"]["synth"]["seed"] == 3
+        declared = get_schema(kind).names
+        assert list(df.columns[: len(declared)]) == declared

@@ -1,0 +1,227 @@
+"""The declared schema of every table signhunter reads or writes, one :class:`TableSchema` each.
+
+The stages' tables (frames, annotations, detections, tracks, signs, matches: docs/formats.md)
+and the truth of a synthetic world (docs/synth.md). :mod:`signhunter.tables` checks, reads and
+writes them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pyarrow as pa
+
+from signhunter.errors import unknown_name
+
+
+@dataclass(frozen=True)
+class Column:
+    """One declared column. ``finite``: no NaN or infinity allowed (and no nulls, unless
+    ``nullable``: then a value is finite or missing, e.g. the position of a box-only frame)."""
+
+    name: str
+    type: pa.DataType
+    finite: bool = False
+    nullable: bool = False
+
+
+@dataclass(frozen=True)
+class TableSchema:
+    """A named table: its declared columns, in order. Extra columns are allowed."""
+
+    name: str
+    columns: tuple[Column, ...]
+
+    @property
+    def names(self) -> list[str]:
+        return [c.name for c in self.columns]
+
+    def column(self, name: str) -> Column:
+        for c in self.columns:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def extend(self, name: str, *columns: Column) -> TableSchema:
+        return TableSchema(name, self.columns + columns)
+
+
+def _c(name: str, type_: pa.DataType, finite: bool = False, nullable: bool = False) -> Column:
+    return Column(name, type_, finite, nullable)
+
+
+_STR, _I32, _I64, _F32, _F64, _BOOL = (
+    pa.string(),
+    pa.int32(),
+    pa.int64(),
+    pa.float32(),
+    pa.float64(),
+    pa.bool_(),
+)
+
+_FRAME_COLS = (
+    _c("segment", _STR),
+    _c("image", _STR),
+    _c("frame", _I32),
+    # null for a box-only frame (a photograph without GPS: COCO, YOLO, VOC, GTSDB sets)
+    _c("camera_lat", _F64, True, True),
+    _c("camera_lon", _F64, True, True),
+    _c("camera_heading", _F32, True, True),
+)
+_BOX_COLS = tuple(_c(n, _F32, True) for n in ("x1", "y1", "x2", "y2"))
+
+FRAMES = TableSchema("frames", _FRAME_COLS + (_c("width", _I32), _c("height", _I32)))
+
+ANNOTATIONS = TableSchema(
+    "annotations",
+    FRAMES.columns
+    + (_c("sign_id", _STR), _c("label", _STR))
+    + _BOX_COLS
+    + (
+        _c("lat", _F64, True, True),
+        _c("lon", _F64, True, True),
+        _c("side", _STR),
+        _c("assembly", _BOOL),
+    ),
+)
+
+DETECTIONS = TableSchema(
+    "detections",
+    (_c("detection_id", _I64),)
+    + _FRAME_COLS
+    + _BOX_COLS
+    + (
+        _c("label", _STR),
+        _c("score", _F32, True),
+        # null from `detect --boxes-only` (no camera pose): such a table cannot be tracked
+        _c("forward_m", _F32, True, True),
+        _c("left_m", _F32, True, True),
+        _c("lat", _F64, True, True),
+        _c("lon", _F64, True, True),
+    ),
+)
+
+TRACKS = DETECTIONS.extend("tracks", _c("track_id", _I64))
+
+SIGNS = TableSchema(
+    "signs",
+    (
+        _c("sign_id", _I64),
+        _c("segment", _STR),
+        _c("label", _STR),
+        _c("lat", _F64, True),
+        _c("lon", _F64, True),
+        _c("score", _F32, True),
+        _c("n_detections", _I32),
+        _c("first_frame", _I32),
+        _c("last_frame", _I32),
+        _c("method", _STR),
+    ),
+)
+
+# evaluate's matches: one row per predicted sign and per truth sign, with its partner if any.
+# pred_* columns are null for a false negative, truth_* for a false positive.
+MATCHES = TableSchema(
+    "matches",
+    (
+        _c("segment", _STR),
+        _c("outcome", _STR),  # TP, FP or FN
+        _c("pred_sign_id", _I64),
+        _c("pred_label", _STR),
+        _c("pred_lat", _F64),
+        _c("pred_lon", _F64),
+        _c("truth_sign_id", _STR),
+        _c("truth_label", _STR),
+        _c("truth_lat", _F64),
+        _c("truth_lon", _F64),
+        _c("distance_m", _F64),
+    ),
+)
+
+# The truth of a synthetic world (``synth``: OUT/truth/*.parquet, docs/synth.md): the columns
+# every reader relies on are declared; the many others are kept as written (extra columns).
+TRUTH_SIGNS = TableSchema(
+    "truth_signs",
+    (
+        _c("sign_id", _STR),
+        _c("segment", _STR),
+        _c("year", _I64),
+        _c("label", _STR),
+        _c("lat", _F64, True),
+        _c("lon", _F64, True),
+        _c("side", _STR),
+        _c("post_id", _I64),
+        _c("present", _BOOL),
+        _c("annotated", _BOOL),
+    ),
+)
+TRUTH_POSES = TableSchema(
+    "truth_poses",
+    (
+        _c("segment", _STR),
+        _c("year", _I32),
+        _c("frame", _I32),
+        _c("image", _STR),
+        _c("true_lat", _F64, True),
+        _c("true_lon", _F64, True),
+        _c("true_heading", _F64, True),
+        _c("camera_lat", _F64, True),
+        _c("camera_lon", _F64, True),
+        _c("camera_heading", _F64, True),
+    ),
+)
+TRUTH_VIEWS = TableSchema(
+    "truth_views",
+    (
+        _c("segment", _STR),
+        _c("year", _I64),
+        _c("frame", _I64),
+        _c("sign_id", _STR),
+        _c("label", _STR),
+        _c("distance_m", _F64),
+        _c("annotated", _BOOL),
+    ),
+)
+TRUTH_ANNOTATIONS = TableSchema(
+    "truth_annotations",
+    (
+        _c("segment", _STR),
+        _c("image", _STR),
+        _c("frame", _I64),
+        _c("year", _I64),
+        _c("sign_id", _STR),
+        _c("label", _STR),
+        _c("x1", _F64, True),
+        _c("y1", _F64, True),
+        _c("x2", _F64, True),
+        _c("y2", _F64, True),
+        _c("lat", _F64, True, True),
+        _c("lon", _F64, True, True),
+        _c("distance_m", _F64),
+    ),
+)
+
+SCHEMAS: dict[str, TableSchema] = {
+    s.name: s
+    for s in (
+        FRAMES,
+        ANNOTATIONS,
+        DETECTIONS,
+        TRACKS,
+        SIGNS,
+        MATCHES,
+        TRUTH_SIGNS,
+        TRUTH_POSES,
+        TRUTH_VIEWS,
+        TRUTH_ANNOTATIONS,
+    )
+}
+
+
+def get_schema(kind: str | TableSchema) -> TableSchema:
+    if isinstance(kind, TableSchema):
+        return kind
+    try:
+        return SCHEMAS[kind]
+    except KeyError:
+        raise unknown_name("table", kind, SCHEMAS) from None
