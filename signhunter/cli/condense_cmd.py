@@ -7,6 +7,7 @@ from dataclasses import asdict
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.options import condense_method_option, sign_filter_option
 from signhunter.condense.config import CondenseConfig
 
 _D = CondenseConfig()  # the defaults, declared once in the config
@@ -27,9 +28,7 @@ def condense_command(
         "--output",
         help="Where to write the signs table; standard output when it is piped.",
     ),
-    method: str = typer.Option(
-        _D.method, "--method", "-m", help="foi, weighted, triangulation or mrf."
-    ),
+    method: str = condense_method_option(_D.method, "--method", "-m"),
     d0: float = typer.Option(
         _D.weight_d0_m, "--d0", help="Distance scale (m) of the weights: score / (1 + r/d0)^2."
     ),
@@ -49,7 +48,7 @@ def condense_command(
         help="Tracks of one label whose signs are this close (m) and never share a frame are "
         "one sign (0: off).",
     ),
-    sign_filter: str = typer.Option(
+    sign_filter: str = sign_filter_option(
         _D.sign_filter,
         "--sign-filter",
         help="Which signs to keep: confidence (the learned sign confidence at least "
@@ -86,7 +85,6 @@ def condense_command(
     Triangulation and MRF fall back to the weighted average where the geometry cannot decide;
     the fallback column says why.
     """
-    from signhunter.condense.base import get_condenser
     from signhunter.condense.stage import condense, fallback_counts
     from signhunter.tables import read_table, resolve_output, write_table
 
@@ -102,7 +100,6 @@ def condense_command(
         min_detections=min_detections,
         single_min_score=single_min_score,
     )
-    get_condenser(method)  # an unknown name fails before any reading
     dest = resolve_output(output, "signs table")
     console = stderr_console()
     source = "<stdin>" if tracks == "-" else tracks

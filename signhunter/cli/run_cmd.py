@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.options import condense_method_option, sign_filter_option, tracker_option
 from signhunter.pipeline import RunConfig
 
 _D = RunConfig()
@@ -33,13 +34,9 @@ def run_command(
     similarity: Path | None = typer.Option(
         None, "--similarity-model", help="Similarity model folder (default: the shipped one)."
     ),
-    tracker: str = typer.Option(
-        _D.track.method, "--tracker", help="Association cost: learned, geometric or iou."
-    ),
-    method: str = typer.Option(
-        _D.condense.method, "--method", help="Condensing: foi, weighted, triangulation or mrf."
-    ),
-    sign_filter: str = typer.Option(
+    tracker: str = tracker_option(_D.track.method, "--tracker"),
+    method: str = condense_method_option(_D.condense.method, "--method"),
+    sign_filter: str = sign_filter_option(
         _D.condense.sign_filter,
         "--sign-filter",
         help="Which signs to keep: confidence (learned), count or none (as `condense`).",
@@ -73,7 +70,6 @@ def run_command(
     shell pipeline of the single commands.
     """
     from signhunter.cli.evaluate_cmd import render
-    from signhunter.condense.base import get_condenser
     from signhunter.evaluate.config import EvaluateConfig
     from signhunter.pipeline import run_pipeline
 
@@ -94,7 +90,6 @@ def run_command(
         evaluate=EvaluateConfig(radius_m=radius, match_class=_D.evaluate.match_class),
         detector_dir=None if model is None else str(model),
     )
-    get_condenser(config.condense.method)  # an unknown name fails before the long work
     if threads:
         import torch
 

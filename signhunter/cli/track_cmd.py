@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.options import tracker_option
 from signhunter.track.config import TrackConfig
 from signhunter.track.images import image_loader, with_image_sizes
 
@@ -28,11 +29,7 @@ def register(app: typer.Typer) -> None:
             "--data",
             help="Folder holding the segments' images (when the metadata does not say).",
         ),
-        method: str = typer.Option(
-            _D.method,
-            "--method",
-            help="Association cost: learned (similarity network), geometric, iou.",
-        ),
+        method: str = tracker_option(_D.method, "--method"),
         model: Path | None = typer.Option(
             None, "--model", help="Similarity model folder (default: the shipped one)."
         ),

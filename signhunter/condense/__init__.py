@@ -2,5 +2,5 @@
 each with a learned confidence, the doubtful ones dropped (by count, by confidence, or none).
 
 Public API: :func:`signhunter.condense.stage.condense`, :class:`CondenseConfig`,
-:func:`signhunter.condense.base.get_condenser`.
+:func:`signhunter.condense.methods.get_condenser`.
 """

@@ -1,7 +1,9 @@
-"""What every condense method shares: one track's detections, the estimate, the name lookup.
+"""What every condense method shares: one track's detections, the estimate, the protocol.
 
-A method is anything with a ``name`` and ``estimate(track, config) -> Estimate``; the stage
-(:mod:`signhunter.condense.stage`) builds the :class:`Track` views and the ``signs`` rows.
+A method is anything with a ``name`` and ``estimate(track, config) -> Estimate``
+(:class:`Condenser`); the methods are looked up by name in :mod:`signhunter.condense.methods`,
+and the stage (:mod:`signhunter.condense.stage`) builds the :class:`Track` views and the
+``signs`` rows.
 """
 
 from __future__ import annotations
@@ -13,7 +15,6 @@ import numpy as np
 import pandas as pd
 
 from signhunter.condense.config import CondenseConfig
-from signhunter.errors import unknown_name
 
 
 @dataclass(frozen=True)
@@ -97,30 +98,3 @@ class Condenser(Protocol):
     name: str
 
     def estimate(self, track: Track, config: CondenseConfig) -> Estimate: ...
-
-
-def condenser_names() -> tuple[str, ...]:
-    return ("foi", "weighted", "triangulation", "mrf")
-
-
-def get_condenser(name: str) -> Condenser:
-    """The condense method called ``name``; an unknown name raises 'expected one of ...'."""
-    # imported here so that naming one method does not load the others (mrf needs scipy's
-    # clustering) and an unknown name fails before anything is loaded
-    if name == "foi":
-        from signhunter.condense.foi import FrameOfInterest
-
-        return FrameOfInterest()
-    if name == "weighted":
-        from signhunter.condense.weighted import WeightedAverage
-
-        return WeightedAverage()
-    if name == "triangulation":
-        from signhunter.condense.triangulation import Triangulation
-
-        return Triangulation()
-    if name == "mrf":
-        from signhunter.condense.mrf import MarkovRandomField
-
-        return MarkovRandomField()
-    raise unknown_name("condense method", name, condenser_names())

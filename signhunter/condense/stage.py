@@ -8,9 +8,10 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from signhunter.condense.base import Track, get_condenser
+from signhunter.condense.base import Track
 from signhunter.condense.confidence import ConfidenceModel, load_confidence, sign_features
 from signhunter.condense.config import CondenseConfig
+from signhunter.condense.methods import get_condenser
 from signhunter.errors import InputError
 from signhunter.geo import haversine_m
 from signhunter.tables import SIGNS, TRACKS, empty_frame, require_positions, to_arrow, to_pandas

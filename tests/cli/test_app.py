@@ -42,3 +42,24 @@ def test_help_lists_each_command_beside_its_summary(width):
     for info in app.registered_commands:
         line = next(line for line in lines if line.strip("│ ").startswith(info.name + " "))
         assert info.short_help.split()[0] in line, (info.name, line)
+
+
+@pytest.mark.parametrize(
+    ("argv", "names"),
+    [
+        (["condense", "--method", "kalman", "t.parquet"], "foi, mrf, triangulation, weighted"),
+        (["track", "--method", "sort", "d.parquet"], "geometric, iou, learned"),
+        (["run", "data", "-o", "out", "--sign-filter", "all"], "confidence, count, none"),
+    ],
+)
+def test_a_name_option_refuses_an_unknown_name_with_the_registry(argv, names):
+    r = CliRunner().invoke(build_app(), argv, env={"COLUMNS": "200"})
+    assert r.exit_code == 2  # a usage error, before any file is opened
+    assert f"expected one of {names}" in r.output  # sorted, as every name lookup says
+
+
+def test_name_option_help_lists_the_registry():
+    from signhunter.condense.methods import condenser_names
+
+    out = CliRunner().invoke(build_app(), ["condense", "--help"], env={"COLUMNS": "200"}).output
+    assert ", ".join(condenser_names()[:-1]) + " or " + condenser_names()[-1] in out

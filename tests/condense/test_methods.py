@@ -3,8 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from signhunter.condense.base import Track, get_condenser
+from signhunter.condense.base import Track
 from signhunter.condense.config import CondenseConfig
+from signhunter.condense.methods import get_condenser
 from signhunter.condense.rays import angle_spread_deg
 from signhunter.condense.weighted import weighted_mode
 from signhunter.errors import ConfigError
