@@ -26,7 +26,7 @@ def _table_kind(path: Path) -> str:
             f"not a readable Parquet file ({str(err).splitlines()[0]})", path
         ) from None
     kind = read_metadata_from_schema(schema).get("table")
-    if kind in ("annotations", "detections", "tracks"):
+    if kind in ("annotations", "detections", "tracks", "truth_annotations"):
         return kind
     if kind in SCHEMAS:
         raise InputError(f"a {kind!r} table has no boxes to draw", path)
@@ -41,18 +41,13 @@ def _table_kind(path: Path) -> str:
 
 
 def _segment_folder(name: str, meta: dict, data: Path | None, table: Path) -> Path:
-    from signhunter.io.segments import find_segments
+    from signhunter.io.segments import SegmentFolders
 
+    folder = SegmentFolders(meta.get("segments"), data).get(name)
+    if folder is not None and folder.is_dir():
+        return folder
     if data is not None:
-        found = {s.name: s.path for s in find_segments([data])}
-        if name in found:
-            return Path(found[name])
-        if len(found) == 1 and Path(name).name == next(iter(found)).split("/")[-1]:
-            return Path(next(iter(found.values())))
-        raise unknown_name("segment", name, found)
-    known = meta.get("segments") or {}
-    if name in known:
-        return Path(known[name])
+        raise InputError(f"--data: no folder of segment {name!r} under it", data)
     raise InputError(
         f"does not say where segment {name!r} is; give --data DIR (the folder holding it)", table
     )

@@ -225,3 +225,49 @@ def read_survey(
         annotations=concat(annotations, ANNOTATIONS_READ),
         problems=problems,
     )
+
+
+class SegmentFolders:
+    """Where each segment's folder is, the one rule of every stage that goes back to images.
+
+    ``data`` (a folder given with ``--data``: a root holding segment folders, or one segment
+    folder) overrides ``known`` (the ``segments`` metadata of a table: name -> folder, a
+    relative folder taken from ``base``). Under ``data`` a segment is found by its name among
+    :func:`find_segments`' names, else by its last name part where only one segment there has
+    it, else as ``DATA/<name>``. :meth:`get` answers None for a segment nowhere to be found.
+    """
+
+    def __init__(self, known=None, data: str | Path | None = None, base: Path | None = None):
+        self.data = None if data is None else Path(data)
+        self.known: dict[str, Path] = {}
+        for name, folder in (known if isinstance(known, dict) else {}).items():
+            if isinstance(folder, (str, Path)) and str(folder):
+                path = Path(folder)
+                if base is not None and not path.is_absolute():
+                    path = base / path
+                self.known[str(name)] = path
+        self._found: dict[str, Path] | None = None
+
+    def _under_data(self) -> dict[str, Path]:
+        if self._found is None:
+            try:
+                self._found = {s.name: Path(s.path) for s in find_segments([self.data])}
+            except InputError:
+                self._found = {}
+        return self._found
+
+    def __bool__(self) -> bool:
+        """Whether any folder can be known at all."""
+        return self.data is not None or bool(self.known)
+
+    def get(self, name: str) -> Path | None:
+        name = str(name)
+        if self.data is None:
+            return self.known.get(name)
+        found = self._under_data()
+        if name in found:
+            return found[name]
+        leaf = [p for n, p in found.items() if n.split("/")[-1] == Path(name).name]
+        if len(leaf) == 1:
+            return leaf[0]
+        return self.data / name

@@ -154,17 +154,13 @@ def load_run(
 
 def _segment_roots(df: pd.DataFrame | None, run_dir: Path) -> dict[str, Path]:
     """Segment name -> folder from a table's metadata; a relative folder is taken from the run."""
+    from signhunter.io.segments import SegmentFolders
+
     if df is None:
         return {}
-    raw = df.attrs.get("signhunter", {}).get("segments", {})
-    if not isinstance(raw, dict):
-        return {}
-    roots = {}
-    for name, folder in raw.items():
-        if isinstance(folder, str) and folder:
-            path = Path(folder)
-            roots[str(name)] = path if path.is_absolute() else run_dir / path
-    return roots
+    meta = df.attrs.get("signhunter", {}).get("segments", {})
+    folders = SegmentFolders(meta, None, base=run_dir)
+    return dict(folders.known)
 
 
 def _segment_truth(

@@ -116,3 +116,27 @@ def test_read_survey_takes_sources_and_reports_progress(tmp_path, mk):
     assert seen == [("a", 1, 2), ("b", 2, 2)]
     assert survey.segments == sources and isinstance(sources[0], SegmentSource)
     assert isinstance(survey.roots["a"], Path)
+
+
+def test_segment_folders_one_rule_for_loading_and_sizing(tmp_path):
+    """--data as the root of segments or as one segment folder: the image loader and the
+    size reader find the same folder (the sizes were 0 with a segment folder)."""
+    import pandas as pd
+    from detect_world import H, W, write_world
+
+    from signhunter.io.segments import SegmentFolders
+    from signhunter.track.images import image_loader, with_image_sizes
+
+    write_world(tmp_path / "root", n_segments=2, n_frames=2)
+    image = "JPEGImages/000000.jpg"
+    df = pd.DataFrame({"segment": ["seg1"], "image": [image]})
+    for data in (tmp_path / "root", tmp_path / "root" / "seg1"):
+        assert SegmentFolders({}, data).get("seg1") == tmp_path / "root" / "seg1"
+        load, known = image_loader({}, data)
+        assert known and load("seg1", image).shape[:2] == (H, W)
+        sized = with_image_sizes(df, {}, data)
+        assert (sized["width"].iloc[0], sized["height"].iloc[0]) == (W, H)
+    # without --data: the table's metadata, a relative folder taken from the base
+    meta = {"seg1": "root/seg1"}
+    assert SegmentFolders(meta, None, base=tmp_path).get("seg1") == tmp_path / "root" / "seg1"
+    assert SegmentFolders(meta, None).get("seg9") is None and not SegmentFolders({}, None)
