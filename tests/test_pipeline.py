@@ -18,6 +18,8 @@ from typer.testing import CliRunner
 from signhunter import tables
 from signhunter.cli.app import build_app
 
+pytestmark = pytest.mark.slow  # the whole pipeline on full-size frames
+
 
 @pytest.fixture(scope="module")
 def world(tmp_path_factory):

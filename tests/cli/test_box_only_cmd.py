@@ -91,6 +91,7 @@ def _train(out, *extra):
     )
 
 
+@pytest.mark.slow
 def test_train_detector_mixes_synthetic_and_box_only_sources(data, tmp_path):
     root, real, model = data
     res = _train(
@@ -129,6 +130,7 @@ def _needs_classifier(model):
     return not has_classifier(model)
 
 
+@pytest.mark.slow
 def test_detect_boxes_only_then_evaluate_detector_and_unboxed(data, tmp_path):
     from signhunter.tables import read_table
 

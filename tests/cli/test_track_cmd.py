@@ -127,6 +127,7 @@ def test_unknown_method_and_empty_table(scene):
     assert len(read_table(tmp / "t.parquet", "tracks")) == 0
 
 
+@pytest.mark.slow
 def test_train_similarity_then_track_synthetic(tmp_path):
     data = tmp_path / "synth"
     r = run(

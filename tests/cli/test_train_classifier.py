@@ -38,6 +38,7 @@ def test_an_agnostic_detector_without_classifier_is_refused_by_detect(world_and_
     assert "Traceback" not in result.output
 
 
+@pytest.mark.slow
 def test_train_classifier_then_detect_two_stage(world_and_detector, tmp_path):
     from signhunter.tables import read_table
 

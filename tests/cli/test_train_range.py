@@ -52,6 +52,7 @@ def _truth_detections(root, out):
     write_table(d[DETECTIONS.names], out, "detections", metadata=meta)
 
 
+@pytest.mark.slow
 def test_train_range_then_detect_fuses_and_records_it(world, tmp_path):
     from signhunter.tables import read_table
 

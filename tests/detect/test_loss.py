@@ -29,6 +29,7 @@ def test_fl_gamma_2_is_lins_formula(p_t):
     assert float(got) == pytest.approx(expected, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_fl_matches_torchvision_with_alpha():
     from torchvision.ops import sigmoid_focal_loss
 

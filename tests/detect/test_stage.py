@@ -53,6 +53,7 @@ class Interrupted(Exception):
     pass
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_resumes_to_the_same_table(world, tiny_model, tmp_path):
     _, survey = world
     whole = detect(survey.frames, survey.roots, tiny_model, ALL).detections

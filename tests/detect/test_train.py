@@ -25,6 +25,7 @@ class Stop(Exception):
     pass
 
 
+@pytest.mark.slow
 def test_training_writes_a_model_and_a_resumed_run_equals_an_uninterrupted_one(world, tmp_path):
     _, survey = world
     mc = world_mod.tiny_config(classes=())
@@ -68,6 +69,7 @@ def test_training_writes_a_model_and_a_resumed_run_equals_an_uninterrupted_one(w
     assert all(torch.equal(a[k], b[k]) for k in a)
 
 
+@pytest.mark.slow
 def test_a_checkpoint_of_another_run_is_not_resumed(world, tmp_path):
     from signhunter.errors import ConfigError
 

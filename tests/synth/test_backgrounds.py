@@ -61,6 +61,7 @@ def _gtsdb(folder, rng):
     (folder / "gt.txt").write_text("00000.ppm;100;100;139;139;14\n00001.ppm;800;50;829;79;13\n")
 
 
+@pytest.mark.slow
 def test_a_backdrop_world_keeps_the_photographs_boxes_without_positions(tmp_path):
     from signhunter.io.segments import read_survey
     from signhunter.synth.config import SynthConfig

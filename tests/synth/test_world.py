@@ -103,6 +103,7 @@ def test_look_alikes_and_occluders_stand_beside_the_roads():
     assert trees > 10
 
 
+@pytest.mark.slow
 def test_later_years_change_the_inventory_and_keep_unchanged_ids():
     cfg = SynthConfig(
         segments=2,
@@ -129,6 +130,7 @@ def test_later_years_change_the_inventory_and_keep_unchanged_ids():
     assert s["segment"].str.match(r"^\d{4}/seg_\d{3}$").all()
 
 
+@pytest.mark.slow
 def test_default_world_frames_are_about_8_m_apart():
     # the paper (Datasets): "a spacing of around 8 meters", at about one frame a second
     gaps = world_tables(SynthConfig(render=False))["poses"]["spacing_m"].dropna()

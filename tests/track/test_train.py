@@ -26,6 +26,7 @@ def test_error_percentiles_are_of_absolute_error():
     )
 
 
+@pytest.mark.slow
 def test_a_few_steps_reduce_the_loss():
     ann, images = make_world(2, 6, 5, seed=5)
     model = SimilarityConfig(classes=tuple(sorted(set(ann["label"]))))
@@ -53,6 +54,7 @@ def test_a_few_steps_reduce_the_loss():
         assert float(loss_fn(net.logits(*x), y)) < 0.7 * before
 
 
+@pytest.mark.slow
 def test_train_similarity_end_to_end_tiny():
     ann, images = make_world(3, 8, 6, seed=2)
     images.pop(("seg1", "JPEGImages/000003.jpg"))
