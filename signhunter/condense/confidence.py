@@ -49,7 +49,9 @@ FEATURES: dict[str, str] = {
 
 def default_confidence_path() -> Path:
     """The shipped default: ``signhunter/weights/condense/confidence.json``."""
-    return Path(__file__).resolve().parent.parent / "weights" / "condense" / "confidence.json"
+    from signhunter.weights import shipped
+
+    return shipped("condense/confidence.json")
 
 
 def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:

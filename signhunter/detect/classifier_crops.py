@@ -234,8 +234,8 @@ def negative_boxes(
     ``det_score`` of a two-stage table) that overlap no annotation of their frame by more than
     ``iou_max``, the ``limit`` highest-scoring. Columns ``segment, image, x1, y1, x2, y2,
     label, score``."""
+    from signhunter.boxes import box_iou
     from signhunter.detect.classifier import BACKGROUND
-    from signhunter.detect.evaluation import _iou
 
     cols = ["segment", "image", "x1", "y1", "x2", "y2"]
     own = "det_score" if "det_score" in detections.columns else "score"
@@ -249,7 +249,7 @@ def negative_boxes(
             continue  # an unannotated frame: nothing says its detections are wrong
         box = dg[cols[2:]].to_numpy(np.float64)
         ok = (box[:, 2] > box[:, 0]) & (box[:, 3] > box[:, 1])
-        worst = _iou(box, truth).max(axis=1) if len(truth) else np.zeros(len(dg))
+        worst = box_iou(box, truth).max(axis=1) if len(truth) else np.zeros(len(dg))
         keep.append(dg[ok & (worst <= iou_max)])
     if not keep:
         return pd.DataFrame(columns=[*cols, "label", "score"])

@@ -27,27 +27,17 @@ import numpy as np
 import pandas as pd
 
 from signhunter.assignment import greedy_pairs
+from signhunter.boxes import box_iou
 from signhunter.io.boxsets import ignored
 
 IOU = 0.5
-
-
-def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ix1 = np.maximum(a[:, None, 0], b[None, :, 0])
-    iy1 = np.maximum(a[:, None, 1], b[None, :, 1])
-    ix2 = np.minimum(a[:, None, 2], b[None, :, 2])
-    iy2 = np.minimum(a[:, None, 3], b[None, :, 3])
-    inter = np.clip(ix2 - ix1, 0, None) * np.clip(iy2 - iy1, 0, None)
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    return inter / np.maximum(area_a[:, None] + area_b[None, :] - inter, 1e-9)
 
 
 def greedy_matches(det_boxes: np.ndarray, truth_boxes: np.ndarray, iou_min: float):
     """COCO's greedy rule: each detection in the given order (best score first) takes the unused
     truth box it overlaps most, if that IoU is at least ``iou_min``. ``[(det, truth), ...]``
     as row positions."""
-    iou = _iou(np.asarray(det_boxes, np.float64), np.asarray(truth_boxes, np.float64))
+    iou = box_iou(np.asarray(det_boxes, np.float64), np.asarray(truth_boxes, np.float64))
     return greedy_pairs(iou, iou_min)
 
 
@@ -177,7 +167,7 @@ def agnostic_figures(detections, annotations, frames, cut: float) -> dict:
         matched = {i for i, _ in pairs}
         rest = [i for i in range(len(dg)) if i not in matched]
         if rest and crowd.any():  # COCO's rule: an unmatched detection on a crowd is not false
-            iou = _iou(dg[cols].to_numpy()[rest], tg[cols].to_numpy()[crowd])
+            iou = box_iou(dg[cols].to_numpy()[rest], tg[cols].to_numpy()[crowd])
             on_ignore += int((iou.max(axis=1) >= IOU).sum())
     counted = len(kept) - on_ignore
     return {

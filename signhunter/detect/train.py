@@ -210,7 +210,7 @@ def unboxed_regions(
     """Annotation rows with ``ignore`` set for every detection of a box-only frame that scores
     at least ``min_score`` and overlaps no annotated box (IoU < ``max_iou``): a sign the set does
     not box (GTSDB boxes 43 classes), which training must not teach as background."""
-    from signhunter.detect.evaluation import _iou
+    from signhunter.boxes import box_iou
 
     boxed = box_only_segments(frames)
     d = detections[detections["segment"].isin(boxed) & (detections["score"] >= min_score)]
@@ -221,7 +221,7 @@ def unboxed_regions(
         t = truth.get(key)
         boxes = g[cols].to_numpy(np.float64)
         if t is not None and len(t):
-            boxes = boxes[_iou(boxes, t[cols].to_numpy(np.float64)).max(axis=1) < max_iou]
+            boxes = boxes[box_iou(boxes, t[cols].to_numpy(np.float64)).max(axis=1) < max_iou]
         for k, b in enumerate(boxes):
             rows.append(
                 {

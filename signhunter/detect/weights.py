@@ -49,7 +49,9 @@ class ModelInfo:
 
 def default_model_dir() -> Path:
     """Where the shipped default detector lives inside the package."""
-    return Path(__file__).resolve().parent.parent / "weights" / "detector"
+    from signhunter.weights import shipped
+
+    return shipped("detector")
 
 
 def save_model(

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from signhunter.assignment import assign
-from signhunter.track.noise import box_iou
+from signhunter.boxes import box_iou
 
 ALPHAS = np.arange(0.05, 0.99, 0.05)
 _BOX = ["x1", "y1", "x2", "y2"]

@@ -27,11 +27,11 @@ from typing import Protocol
 
 import numpy as np
 
+from signhunter.boxes import box_iou
 from signhunter.errors import unknown_name
 from signhunter.geo import haversine_m
 from signhunter.track.config import TrackConfig
 from signhunter.track.features import DetArrays, crops, own_offsets, pair_features, snapshot
-from signhunter.track.noise import box_iou
 
 
 @dataclass

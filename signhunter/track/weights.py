@@ -19,7 +19,9 @@ FORMAT_VERSION = 1
 
 def default_model_dir() -> Path:
     """The shipped default: ``signhunter/weights/similarity/``."""
-    return Path(__file__).resolve().parent.parent / "weights" / "similarity"
+    from signhunter.weights import shipped
+
+    return shipped("similarity")
 
 
 def save_similarity(directory, net, extra: dict | None = None) -> Path:
