@@ -25,16 +25,11 @@ from signhunter.synth.camera import Camera
 from signhunter.synth.config import ENVIRONMENTS, SynthConfig
 from signhunter.synth.drive import MAX_SPEED, simulate_drive
 from signhunter.synth.noise import recorded_offsets
+from signhunter.synth.posts import evolve_posts, place_posts
 from signhunter.synth.roads import Road, build_road, get_environment
 from signhunter.synth.scene import SignArrays, build_scene, sign_arrays
-from signhunter.synth.world import (
-    Post,
-    Scenery,
-    evolve_posts,
-    place_cars,
-    place_posts,
-    place_scenery,
-)
+from signhunter.synth.scenery import place_cars, place_scenery
+from signhunter.synth.world import Post, Scenery
 
 ROAD, YEAR, DRIVE, RENDER, BACKDROP, LAYOUT = 0, 1, 2, 3, 4, 99
 NO_SCENERY = Scenery((), (), (), (), ())  # a backdrop world: the photograph is the world
