@@ -8,7 +8,8 @@ import pytest
 from signhunter.errors import ConfigError
 from signhunter.geo import angle_diff_deg, haversine_m
 from signhunter.synth.config import SynthConfig
-from signhunter.synth.generate import build_road_world, environments_for, world_tables
+from signhunter.synth.generate import world_tables
+from signhunter.synth.surveys import build_road_world, environments_for
 
 
 @pytest.fixture(scope="module")
