@@ -22,8 +22,8 @@ from pathlib import Path
 
 from signhunter.detect.config import DetectConfig
 from signhunter.detect.evaluation import agnostic_figures
+from signhunter.detect.split import BLOCK_SEP, cut_blocks
 from signhunter.detect.stage import detect
-from signhunter.detect.train import BLOCK_SEP, cut_blocks
 from signhunter.detect.weights import load_model, read_info
 from signhunter.io.segments import read_survey
 from signhunter.tables import read_table, write_table

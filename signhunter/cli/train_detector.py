@@ -203,7 +203,7 @@ def train_detector_command(
         from signhunter.errors import ConfigError
 
         raise ConfigError("--device cuda: no CUDA GPU is visible to torch here")
-    from signhunter.detect.train import unboxed_regions
+    from signhunter.detect.split import unboxed_regions
 
     survey, sources = read_sources(paths, weight)
     ignore = None

@@ -3,7 +3,7 @@
 Input contract: ``frames`` / ``annotations`` are FRAMES / ANNOTATIONS tables (ARTS v2 or
 synthetic segments, box-only sets), ``roots`` maps each segment to its folder.
 
-* **The detector's split.** :func:`signhunter.detect.train.split_sources` with the detector's
+* **The detector's split.** :func:`signhunter.detect.split.split_sources` with the detector's
   ``test_fraction``, ``split_radius_m``, ``block_frames`` and ``seed``: the same segments are
   held out, so neither model has seen a sign of the test segments.
 * **The crops** (:mod:`.classifier_crops`): real annotation crops as canvases, faces and
@@ -138,7 +138,7 @@ def train_classifier(
     (some of) these segments by the detector this classifier serves; its false positives
     (:func:`~.classifier_crops.negative_boxes`) are background crops, those of the held-out
     segments score the background's rejection rate. ``sources``: each data source's name,
-    segments and mixing weight (as the detector's, :func:`.train.split_sources`: box-only sets
+    segments and mixing weight (as the detector's, :func:`.split.split_sources`: box-only sets
     are split in blocks, each source on its own); a source's crops are drawn in proportion to
     its weight. Box-only sets' boxes train the classes they are labelled with. ``renderers``:
     faces and look-alikes to draw (None: real crops and background patches only).
@@ -196,7 +196,7 @@ def train_classifier(
 def _prepare(frames, annotations, roots, cfg, tc, on_step, negatives, sources, renderers):
     """Split as the detector does, fix the class list, cut every crop: a :class:`_TrainingData`."""
     from signhunter.detect.classifier import BACKGROUND
-    from signhunter.detect.train import box_only_segments, split_sources
+    from signhunter.detect.split import box_only_segments, split_sources
     from signhunter.io.boxsets import ignored
 
     if len(frames) == 0:

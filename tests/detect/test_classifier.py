@@ -113,7 +113,7 @@ def trained(tmp_path_factory):
 
 
 def test_a_tiny_classifier_learns_the_coloured_squares_on_the_detectors_split(trained):
-    from signhunter.detect.train import split_segments
+    from signhunter.detect.split import split_segments
 
     survey, out, result = trained
     train, test = split_segments(survey.frames, FAST.test_fraction, FAST.split_radius_m, FAST.seed)

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from signhunter.detect.data import FrameSample, View, build_samples, target_offsets, view_tensors
-from signhunter.detect.train import split_segments
+from signhunter.detect.split import split_segments
 from signhunter.geo import offset_to_position
 
 

@@ -13,7 +13,7 @@ import torch
 
 from signhunter.detect.builders import build_model
 from signhunter.detect.data import FrameSample, TrainViews, view_tensors
-from signhunter.detect.train import cut_blocks, split_sources, unboxed_regions
+from signhunter.detect.split import cut_blocks, split_sources, unboxed_regions
 
 
 def _model():
