@@ -23,6 +23,12 @@ from pathlib import Path
 from signhunter.condense.config import CondenseConfig
 from signhunter.detect.config import DetectConfig
 from signhunter.evaluate.config import EvaluateConfig
+from signhunter.metadata import (
+    condense_metadata,
+    detect_metadata,
+    evaluate_metadata,
+    track_metadata,
+)
 from signhunter.report.config import ReportConfig
 from signhunter.track.config import TrackConfig
 
@@ -112,16 +118,9 @@ def run_pipeline(
     )
     detections = result.detections
     summary.detections, summary.skipped_images = len(detections), list(result.skipped)
-    meta = {
-        "stage": "detect",
-        "segments": roots,
-        "model": info.path if config.detector_dir else "shipped default",
-        "model_sha256": weights_sha,
-        "transform": config.detect.transform,
-        "offsets": result.offsets,
-        "score_threshold": config.detect.score_threshold,
-        "skipped_images": [p for p, _ in result.skipped],
-    }
+    meta = detect_metadata(
+        survey.roots, config.detector_dir, info.path, weights_sha, config.detect, result
+    )
     summary.files.append(
         write_table(detections, run_dir / "detections.parquet", "detections", meta)
     )
@@ -142,15 +141,7 @@ def run_pipeline(
         tracker=tracker,
     )
     summary.tracks = int(tsum.tracks)
-    meta_t = dict(
-        meta,
-        track={
-            "method": config.track.method,
-            "cutoff": config.track.cutoff,
-            "max_gap": config.track.max_gap,
-            "model": config.track.model_dir,
-        },
-    )
+    meta_t = track_metadata(meta, config.track)
     summary.files.append(write_table(tracks, run_dir / "tracks.parquet", "tracks", meta_t))
     summary.seconds["track"] = clock() - t0
 
@@ -165,7 +156,7 @@ def run_pipeline(
 
     signs = condense(tracks, config.condense, progress=step, source=str(run_dir / "tracks.parquet"))
     summary.signs = len(signs)
-    meta_s = {"stage": "condense", "segments": roots, "method": config.condense.method}
+    meta_s = condense_metadata(meta_t, config.condense, str(run_dir / "tracks.parquet"))
     summary.files.append(write_table(signs, run_dir / "signs.parquet", "signs", meta_s))
     summary.seconds["condense"] = clock() - t0
 
@@ -187,11 +178,7 @@ def run_pipeline(
                 matches,
                 run_dir / "matches.parquet",
                 "matches",
-                {
-                    "stage": "evaluate",
-                    "radius_m": config.evaluate.radius_m,
-                    "match_class": config.evaluate.match_class,
-                },
+                evaluate_metadata(config.evaluate, str(run_dir / "signs.parquet")),
             )
         )
         summary.metrics = metrics

@@ -110,6 +110,34 @@ def test_shell_pipeline_gives_the_same_metrics(world, run_dir):
     assert "Traceback" not in proc.stderr
 
 
+def test_the_four_commands_write_the_tables_run_writes(world, run_dir, tmp_path):
+    """Stage by stage into files, the commands give the tables of ``run``: the same rows and
+    columns, and the same metadata but for the names of the input files (``source``)."""
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "cmds"
+    out.mkdir()
+    app = build_app()
+    steps = [
+        ["detect", str(world), "-o", str(out / "detections.parquet"), "--workers", "0",
+         "--threads", "1"],
+        ["track", str(out / "detections.parquet"), "-o", str(out / "tracks.parquet")],
+        ["condense", str(out / "tracks.parquet"), "-o", str(out / "signs.parquet")],
+        ["evaluate", str(out / "signs.parquet"), "--truth", str(world), "--radius", "15",
+         "-o", str(out)],
+    ]  # fmt: skip
+    for argv in steps:
+        r = CliRunner().invoke(app, argv)
+        assert r.exit_code == 0, (argv[0], r.output)
+    for name in ("detections", "tracks", "signs", "matches"):
+        a, b = pq.read_table(run_dir / f"{name}.parquet"), pq.read_table(out / f"{name}.parquet")
+        assert a.schema.remove_metadata() == b.schema.remove_metadata(), name
+        assert a.equals(b), name
+        meta_a, meta_b = (json.loads(t.schema.metadata[b"signhunter"]) for t in (a, b))
+        meta_a.pop("source", None), meta_b.pop("source", None)
+        assert meta_a == meta_b, name
+
+
 def test_run_on_a_missing_path_is_one_line(tmp_path):
     r = CliRunner().invoke(build_app(), ["run", str(tmp_path / "none"), "-o", str(tmp_path / "r")])
     assert r.exit_code != 0

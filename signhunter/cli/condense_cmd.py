@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict
-
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import condense_method_option, sign_filter_option
 from signhunter.condense.config import CondenseConfig
+from signhunter.metadata import condense_metadata
 
 _D = CondenseConfig()  # the defaults, declared once in the config
 
@@ -119,7 +118,7 @@ def condense_command(
             confidence=model,
             stats=stats,
         )
-    meta = {"stage": "condense", "config": asdict(config), "source": source}
+    meta = condense_metadata(df.attrs.get("signhunter"), config, source)
     where = write_table(signs, dest, "signs", metadata=meta)
     falls = fallback_counts(signs)
     note = ""

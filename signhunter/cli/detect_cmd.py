@@ -9,6 +9,7 @@ import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.detect.config import DetectConfig
+from signhunter.metadata import detect_metadata
 
 MAX_LISTED = 10
 _D = DetectConfig()
@@ -137,17 +138,7 @@ def detect_command(
             on_chunk=advance,
         )
     seconds = time.perf_counter() - t0
-    metadata = {
-        "stage": "detect",
-        "segments": {name: str(Path(root).resolve()) for name, root in survey.roots.items()},
-        "model": str(Path(info.path).resolve()) if model_dir is not None else "shipped default",
-        "model_sha256": weights_sha,
-        "transform": transform,
-        "offsets": result.offsets,
-        "score_threshold": score_threshold,
-        "boxes_only": boxes_only,
-        "skipped_images": [p for p, _ in result.skipped],
-    }
+    metadata = detect_metadata(survey.roots, model_dir, info.path, weights_sha, config, result)
     where = write_table(result.detections, out, "detections", metadata=metadata)
     if work is not None:
         remove_work_dir(work)

@@ -9,6 +9,7 @@ import typer
 
 from signhunter.cli.common import handle_errors, stderr_console
 from signhunter.evaluate.config import EvaluateConfig
+from signhunter.metadata import evaluate_metadata
 
 _D = EvaluateConfig()
 TOP_CLASSES = 10  # classes shown on screen (all of them are in metrics.json)
@@ -73,12 +74,7 @@ def evaluate_command(
             matches,
             output / "matches.parquet",
             "matches",
-            metadata={
-                "stage": "evaluate",
-                "radius_m": config.radius_m,
-                "match_class": config.match_class,
-                "source": source,
-            },
+            metadata=evaluate_metadata(config, source),
         )
     elif sys.stdout is not None and not sys.stdout.isatty():
         sys.stdout.write(metrics_json(metrics))

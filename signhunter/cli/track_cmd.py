@@ -8,6 +8,7 @@ import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import tracker_option
+from signhunter.metadata import track_metadata
 from signhunter.track.config import TrackConfig
 from signhunter.track.images import image_loader, with_image_sizes
 
@@ -84,14 +85,7 @@ def register(app: typer.Typer) -> None:
                 progress=lambda d, t: bar.update(task, completed=d, total=t),
                 tracker=tracker,
             )
-        out_meta = {k: v for k, v in meta.items() if k not in ("table", "signhunter_version")}
-        out_meta["track"] = {
-            "method": config.method,
-            "cutoff": config.cutoff,
-            "max_gap": config.max_gap,
-            "model": config.model_dir,
-        }
-        where = write_table(tracks, dest, "tracks", metadata=out_meta)
+        where = write_table(tracks, dest, "tracks", metadata=track_metadata(meta, config))
         console.print(
             f"{summary.detections} detections -> {summary.tracks} tracks "
             f"({summary.segments} segments, {summary.frames} frames, method {summary.method}, "
