@@ -117,7 +117,7 @@ def test_condense_file_to_file(runner, app, tmp_path, method):
     signs = read_table(out, "signs")
     assert list(signs.sign_id) == [1, 2] and set(signs.method) == {method}
     assert f"5 detections in 2 tracks -> 2 signs (method {method}" in r.stderr
-    assert signs.attrs["signhunter"]["config"]["method"] == method
+    assert signs.attrs["signhunter"]["condense"]["method"] == method
 
 
 def test_shell_pipeline_condense_then_evaluate_through_stdio(runner, app, tmp_path):
