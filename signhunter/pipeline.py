@@ -95,6 +95,13 @@ def run_pipeline(
 
     # --- read: segments, frames and (when present) the annotated truth
     sources = find_segments(paths)
+    box_only = [s for s in sources if s.box_only]
+    if box_only:  # refused before any work: track and condense need camera positions
+        raise InputError(
+            f"a {box_only[0].kind} set has no camera positions, and run maps signs from "
+            "geotagged frames: detect --boxes-only finds boxes without them",
+            box_only[0].path,
+        )
     survey = read_survey(sources)
     summary.segments, summary.frames = len(survey.segments), len(survey.frames)
     summary.problems = len(survey.problems)

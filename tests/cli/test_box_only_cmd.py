@@ -124,6 +124,15 @@ def test_detect_needs_boxes_only_for_photographs_without_gps(data, tmp_path):
     assert len(res.output.strip().splitlines()) == 1
 
 
+def test_run_refuses_photographs_without_gps_before_any_work(data, tmp_path):
+    _, real, model = data
+    out = tmp_path / "run"
+    res = runner.invoke(build_app(), ["run", str(real), "-o", str(out), "--model", str(model)])
+    assert res.exit_code == 1 and "no camera positions" in res.output
+    assert "detect --boxes-only" in res.output and len(res.output.strip().splitlines()) == 1
+    assert not (out / "detections.parquet").exists()
+
+
 def _needs_classifier(model):
     from signhunter.detect.classifier import has_classifier
 
