@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.options import device_option, threads_option
 from signhunter.detect.config import DetectConfig
 from signhunter.metadata import detect_metadata
 
@@ -62,8 +63,8 @@ def detect_command(
     chunk: int = typer.Option(
         _D.chunk_frames, "--chunk", help="Frames per resumable part (an interrupted run continues)."
     ),
-    device: str = typer.Option(_D.device, "--device", help="cpu or cuda."),
-    threads: int | None = typer.Option(None, "--threads", help="CPU threads for torch."),
+    device: str = device_option(_D.device),
+    threads: int | None = threads_option(None),
     resume: bool = typer.Option(
         True,
         "--resume/--no-resume",

@@ -69,3 +69,41 @@ def sign_filter_option(default: str, *flags: str, help: str):
     return choice_option(
         default, *flags, kind="sign filter", names=SIGN_FILTERS, help=help, list_names=False
     )
+
+
+def _fail(message: str) -> None:
+    """One red line and exit 2, as every refused option."""
+    stderr_console().print(f"[bold red]error:[/] {message}", soft_wrap=True)
+    raise typer.Exit(2)
+
+
+def _check_threads(value: int | None) -> int | None:
+    if value is not None and value < 0:
+        _fail(f"--threads {value}: expected a count of CPU threads >= 1 (0: torch's default)")
+    return value
+
+
+def _check_device(value: str) -> str:
+    """``cpu``, ``cuda`` or ``cuda:N``; a GPU asked for where torch sees none is refused here,
+    before any reading (torch would raise deep inside the first forward pass)."""
+    kind, _, index = value.partition(":")
+    if kind not in ("cpu", "cuda") or (index and not index.isdigit()) or (kind == "cpu" and index):
+        _fail(f"--device {value!r}: expected cpu, cuda or cuda:N")
+    if kind == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            _fail(f"--device {value}: torch sees no CUDA GPU on this machine (use --device cpu)")
+        if index and int(index) >= torch.cuda.device_count():
+            _fail(f"--device {value}: this machine has {torch.cuda.device_count()} CUDA GPU(s)")
+    return value
+
+
+def threads_option(default: int | None):
+    return typer.Option(
+        default, "--threads", callback=_check_threads, help="CPU threads for torch (0: default)."
+    )
+
+
+def device_option(default: str):
+    return typer.Option(default, "--device", callback=_check_device, help="cpu, cuda or cuda:N.")

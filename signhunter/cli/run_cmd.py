@@ -8,7 +8,13 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
-from signhunter.cli.options import condense_method_option, sign_filter_option, tracker_option
+from signhunter.cli.options import (
+    condense_method_option,
+    device_option,
+    sign_filter_option,
+    threads_option,
+    tracker_option,
+)
 from signhunter.pipeline import RunConfig
 
 _D = RunConfig()
@@ -60,8 +66,8 @@ def run_command(
     workers: int = typer.Option(
         _D.detect.num_workers, "--workers", help="Image-decoding processes."
     ),
-    device: str = typer.Option(_D.detect.device, "--device", help="cpu or cuda."),
-    threads: int | None = typer.Option(None, "--threads", help="CPU threads for torch."),
+    device: str = device_option(_D.detect.device),
+    threads: int | None = threads_option(None),
 ) -> None:
     """Detect, track, condense and, where the data carries truth, evaluate and report.
 

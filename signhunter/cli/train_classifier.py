@@ -14,6 +14,7 @@ from signhunter.cli.common import (
     stderr_console,
     training_command,
 )
+from signhunter.cli.options import threads_option
 from signhunter.detect.config import ClassifierConfig, ClassifierTrainConfig
 
 _C = ClassifierConfig()
@@ -102,7 +103,7 @@ def train_classifier_command(
         "--distractors-per-kind",
         help="Rendered look-alikes (billboards, plates, ...) of each kind for the background.",
     ),
-    threads: int = typer.Option(1, "--threads", help="CPU threads for torch."),
+    threads: int = threads_option(1),
 ) -> None:
     """Train the crop classifier on the training segments' annotated boxes (the detector's
     split) and write classifier.safetensors + classifier.json into OUT."""

@@ -14,6 +14,7 @@ from signhunter.cli.common import (
     stderr_console,
     training_command,
 )
+from signhunter.cli.options import device_option, threads_option
 from signhunter.detect.config import DetectorConfig, TrainConfig
 
 _M = DetectorConfig()
@@ -132,8 +133,8 @@ def train_detector_command(
         _T.checkpoint_every, "--checkpoint-every", help="Steps between checkpoints."
     ),
     workers: int = typer.Option(_T.num_workers, "--workers", help="Image-decoding processes."),
-    device: str = typer.Option(_T.device, "--device", help="cpu or cuda."),
-    threads: int = typer.Option(_T.threads, "--threads", help="CPU threads for torch."),
+    device: str = device_option(_T.device),
+    threads: int = threads_option(_T.threads),
     seed: int = typer.Option(_T.seed, "--seed", help="Seed of the split, views and weights."),
     resume: bool = typer.Option(
         True, "--resume/--no-resume", help="Continue from OUT/checkpoint when it is there."

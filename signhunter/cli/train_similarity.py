@@ -10,6 +10,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.options import threads_option
 from signhunter.track.config import SimilarityTrainConfig
 
 _D = SimilarityTrainConfig()
@@ -54,9 +55,7 @@ def register_train(train_app: typer.Typer) -> None:
             _D.max_gap, "--max-gap", help="Pairs up to max_gap+1 frames apart."
         ),
         seed: int = typer.Option(_D.seed, "--seed"),
-        threads: int = typer.Option(
-            _D.num_threads, "--threads", help="torch threads (0: default)."
-        ),
+        threads: int = threads_option(_D.num_threads),
     ):
         """Train the similarity network (BCE, Adam 0.01, 20 epochs, 80/10/10 split by segment)."""
         from signhunter.errors import ConfigError, InputError

@@ -63,3 +63,27 @@ def test_name_option_help_lists_the_registry():
 
     out = CliRunner().invoke(build_app(), ["condense", "--help"], env={"COLUMNS": "200"}).output
     assert ", ".join(condenser_names()[:-1]) + " or " + condenser_names()[-1] in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["detect", "x", "--threads", "-3"], "--threads -3: expected a count of CPU threads"),
+        (["run", "x", "-o", "y", "--threads", "-1"], "--threads -1: expected a count"),
+        (["detect", "x", "--device", "tpu"], "--device 'tpu': expected cpu, cuda or cuda:N"),
+        (["train", "detector", "x", "--out", "y", "--device", "cuda:x"], "expected cpu, cuda"),
+    ],
+)
+def test_bad_threads_and_devices_are_one_line_before_any_work(argv, says):
+    r = CliRunner().invoke(build_app(), argv, env={"COLUMNS": "200"})
+    assert r.exit_code == 2 and says in r.output
+    assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1
+
+
+def test_a_gpu_asked_for_where_there_is_none_is_one_line():
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a CUDA GPU")
+    r = CliRunner().invoke(build_app(), ["detect", "x", "--device", "cuda"])
+    assert r.exit_code == 2 and "torch sees no CUDA GPU" in r.output and "Traceback" not in r.output
