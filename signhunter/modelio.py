@@ -66,8 +66,10 @@ def read_config(directory: str | Path, expected_kind: str, version: int) -> dict
     if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict):
         raise ModelError("not a signhunter model config (no 'config' object)", path)
     kind = doc.get("kind")
-    if kind != expected_kind:
-        raise ModelError(f"a {kind!r} model, expected a {expected_kind!r} model", directory)
+    if kind != expected_kind:  # a detector's folder names its format, not a kind
+        found = kind if kind is not None else doc.get("format")
+        what = f"a {found!r} model" if found else "a model of no known kind"
+        raise ModelError(f"holds {what}, expected a {expected_kind!r} model", directory)
     found = doc.get("format_version")
     if found != version:
         raise ModelError(

@@ -146,6 +146,7 @@ def run_pipeline(
         load,
         progress=lambda d, t: report("track", d, t, ""),
         tracker=tracker,
+        source=str(run_dir / "detections.parquet"),
     )
     summary.tracks = int(tsum.tracks)
     meta_t = track_metadata(meta, config.track)

@@ -84,6 +84,7 @@ def register(app: typer.Typer) -> None:
                 load,
                 progress=lambda d, t: bar.update(task, completed=d, total=t),
                 tracker=tracker,
+                source=name,
             )
         where = write_table(tracks, dest, "tracks", metadata=track_metadata(meta, config))
         console.print(

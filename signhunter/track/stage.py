@@ -81,7 +81,16 @@ def check_detections(df: pd.DataFrame, source: str = "<detections>") -> pd.DataF
     require_positions(out, "track", source)
     out.attrs = dict(df.attrs)
     if out["detection_id"].duplicated().any():
-        raise SchemaError("detection_id values repeat; expected unique ids", source)
+        first = int(out.loc[out["detection_id"].duplicated(), "detection_id"].iloc[0])
+        raise SchemaError(
+            f"detection_id values repeat (first: {first}); expected unique ids", source
+        )
+    missing_segment = int(out["segment"].isna().sum())
+    if missing_segment:  # a row of no segment could never join a track
+        raise SchemaError(
+            f"segment is null in {missing_segment} row(s); every detection needs its segment",
+            source,
+        )
     return out
 
 
@@ -91,6 +100,7 @@ def track(
     load_image: Callable[[str, str], np.ndarray] | None = None,
     progress: Callable[[int, int], None] | None = None,
     tracker: Tracker | None = None,
+    source: str = "<detections>",
 ) -> tuple[pd.DataFrame, TrackSummary]:
     """Tracks of ``detections`` (a DETECTIONS DataFrame): every column plus ``track_id``.
 
@@ -99,7 +109,7 @@ def track(
     (e.g. a learned tracker holding an already loaded network).
     """
     start = time.perf_counter()
-    df = check_detections(detections)
+    df = check_detections(detections, source)
     tracker = tracker or get_tracker(config.method, config)
     summary = TrackSummary(method=tracker.name)
     if len(df) == 0:

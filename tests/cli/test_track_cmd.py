@@ -216,3 +216,34 @@ def test_train_similarity_noise_iou_must_be_an_overlap(tmp_path):
         ["train", "similarity", str(tmp_path), "--out", str(tmp_path / "m"), "--noise-iou", "1.5"]
     )
     assert r.exit_code == 2 and "--noise-iou 1.5: expected 0 < IoU < 1" in r.output
+
+
+def test_a_detector_folder_given_as_the_similarity_model_is_named(scene):
+    from signhunter.detect.weights import default_model_dir
+
+    tmp, det = scene
+    r = run(["track", str(det), "-o", str(tmp / "t.parquet"), "--model", str(default_model_dir())])
+    assert r.exit_code == 1 and "None" not in r.output
+    assert "holds a 'signhunter-gps-retinanet' model, expected a 'similarity' model" in r.output
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        ("duplicate", "detection_id values repeat (first: "),
+        ("no-segment", "segment is null in 1 row(s)"),
+    ],
+)
+def test_bad_detections_name_the_file(scene, change, says):
+    tmp, det = scene
+    df = read_table(det, "detections")
+    if change == "duplicate":
+        df.loc[1, "detection_id"] = df.loc[0, "detection_id"]
+    else:
+        df["segment"] = df["segment"].astype(object)
+        df.loc[0, "segment"] = None
+    bad = tmp / "bad.parquet"
+    write_table(df, bad, "detections")
+    r = run(["track", str(bad), "-o", str(tmp / "t.parquet"), "--method", "iou"])
+    assert r.exit_code != 0 and says in r.output and f"{bad}:" in r.output
+    assert "<detections>" not in r.output and len(r.output.strip().splitlines()) == 1

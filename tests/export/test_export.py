@@ -51,6 +51,15 @@ def test_csv_round_trips_positions_exactly(signs, tmp_path):
     assert (back.lon.to_numpy() == signs.lon.to_numpy()).all()
 
 
+def test_csv_defuses_formula_like_text(signs, tmp_path):
+    """CSV injection: a label a spreadsheet would run as a formula is written as text."""
+    evil = signs.assign(label=['=HYPERLINK("http://x")', "+1", "-cmd", "@SUM(1)"][: len(signs)])
+    export_signs(evil, tmp_path / "s.csv")
+    back = pd.read_csv(tmp_path / "s.csv", keep_default_na=False, na_values=[""])
+    assert list(back["label"]) == ["'" + v for v in evil["label"]]
+    assert (back.lat.to_numpy() == signs.lat.to_numpy()).all()  # numbers untouched
+
+
 @pytest.mark.parametrize(
     "suffix,driver", [(".gpkg", "GPKG"), (".kml", "LIBKML"), (".geojson", "GeoJSON")]
 )
