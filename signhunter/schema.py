@@ -17,12 +17,14 @@ from signhunter.errors import unknown_name
 @dataclass(frozen=True)
 class Column:
     """One declared column. ``finite``: no NaN or infinity allowed (and no nulls, unless
-    ``nullable``: then a value is finite or missing, e.g. the position of a box-only frame)."""
+    ``nullable``: then a value is finite or missing, e.g. the position of a box-only frame).
+    ``bounds``: the closed range every (non-null) value must lie in."""
 
     name: str
     type: pa.DataType
     finite: bool = False
     nullable: bool = False
+    bounds: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -46,8 +48,14 @@ class TableSchema:
         return TableSchema(name, self.columns + columns)
 
 
+# a position column is named lat / lon or *_lat / *_lon: degrees (WGS 84), in range
+LATITUDE, LONGITUDE = (-90.0, 90.0), (-180.0, 180.0)
+
+
 def _c(name: str, type_: pa.DataType, finite: bool = False, nullable: bool = False) -> Column:
-    return Column(name, type_, finite, nullable)
+    leaf = name.rsplit("_", 1)[-1]
+    bounds = LATITUDE if leaf == "lat" else LONGITUDE if leaf == "lon" else None
+    return Column(name, type_, finite, nullable, bounds)
 
 
 _STR, _I32, _I64, _F32, _F64, _BOOL = (

@@ -124,6 +124,8 @@ def conform(table: pa.Table, kind: str | TableSchema, source: str = "<table>") -
                 ) from None
         if col.finite and len(data):
             _check_finite(data, col, schema, source)
+        if col.bounds is not None and len(data):
+            _check_bounds(data, col, schema, source)
         arrays.append(data)
         fields.append(pa.field(col.name, col.type))
     for name in table.column_names:
@@ -144,6 +146,20 @@ def _check_finite(data: pa.ChunkedArray, col: Column, schema: TableSchema, sourc
             f"column {col.name!r} of the {schema.name!r} table: {int(bad.sum())} value(s) are "
             f"NaN, infinite or missing (first at row {row}: {values[row]!r}); "
             + ("expected finite numbers or nulls" if col.nullable else "expected finite numbers"),
+            source,
+        )
+
+
+def _check_bounds(data: pa.ChunkedArray, col: Column, schema: TableSchema, source: str) -> None:
+    values = data.to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+    lo, hi = col.bounds
+    with np.errstate(invalid="ignore"):
+        bad = (values < lo) | (values > hi)  # NaN and null compare false: the finite check's
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise SchemaError(
+            f"column {col.name!r} of the {schema.name!r} table: {int(bad.sum())} value(s) "
+            f"outside [{lo:g}, {hi:g}] degrees (first at row {row}: {float(values[row])!r})",
             source,
         )
 

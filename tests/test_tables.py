@@ -238,3 +238,16 @@ def test_written_files_get_the_usual_mode(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+
+
+@pytest.mark.parametrize(("column", "value"), [("lat", 200.0), ("lon", -500.0), ("lat", -90.5)])
+def test_a_position_out_of_range_is_refused_by_name(tmp_path, column, value):
+    """lat 200 / lon -500 in a signs table used to reach GeoJSON as they were."""
+    row = {"sign_id": 1, "segment": "a", "label": "R1-1", "lat": 44.0, "lon": -73.0,
+           "score": 0.5, "n_detections": 1, "first_frame": 0, "last_frame": 0,
+           "method": "weighted"}  # fmt: skip
+    df = pd.DataFrame([{**row, column: value}])
+    with pytest.raises(SchemaError, match=rf"column '{column}' .* outside \[-\d+, \d+\] degrees"):
+        tables.write_table(df, tmp_path / "s.parquet", "signs")
+    tables.write_table(pd.DataFrame([row]), tmp_path / "ok.parquet", "signs")  # in range: written
+    assert tables.read_table(tmp_path / "ok.parquet", "signs")["lat"].iloc[0] == 44.0
