@@ -20,10 +20,13 @@ def inherited(upstream: dict | None) -> dict:
     return {k: v for k, v in (upstream or {}).items() if k not in _OWN}
 
 
-def detect_metadata(roots: dict, model_dir, model_path, model_sha256: str, config, result) -> dict:
+def detect_metadata(
+    roots: dict, model_dir, model_path, model_sha256: str, config, result, skipped=None
+) -> dict:
     """``roots``: segment -> folder; ``model_dir`` as given (None: the shipped default);
     ``config``: the :class:`~signhunter.detect.config.DetectConfig`; ``result``: the
-    :class:`~signhunter.detect.stage.DetectResult`."""
+    :class:`~signhunter.detect.stage.DetectResult`; ``skipped``: every skipped image as
+    ``(path, reason)`` (default: the result's; see :func:`skipped_images`)."""
     return {
         "stage": "detect",
         "segments": {name: str(Path(root).resolve()) for name, root in roots.items()},
@@ -33,8 +36,18 @@ def detect_metadata(roots: dict, model_dir, model_path, model_sha256: str, confi
         "offsets": result.offsets,
         "score_threshold": config.score_threshold,
         "boxes_only": config.boxes_only,
-        "skipped_images": [p for p, _ in result.skipped],
+        "skipped_images": [p for p, _ in (result.skipped if skipped is None else skipped)],
     }
+
+
+def skipped_images(problems, result) -> list[tuple[str, str]]:
+    """Every image a detect pass did not look at, ``(path, reason)``: the frames the reader
+    skipped (a zero-byte or undecodable file, an XML without image, ...) and those the
+    detector could not read."""
+    from signhunter.io.problems import SKIPS_FRAME
+
+    read = [(str(p.path), p.message) for p in problems if p.skips == SKIPS_FRAME]
+    return read + list(result.skipped)
 
 
 def track_metadata(upstream: dict | None, config) -> dict:

@@ -27,6 +27,7 @@ from signhunter.metadata import (
     condense_metadata,
     detect_metadata,
     evaluate_metadata,
+    skipped_images,
     track_metadata,
 )
 from signhunter.report.config import ReportConfig
@@ -124,9 +125,10 @@ def run_pipeline(
         on_chunk=lambda done, total, n: report("detect", done, total, f"{n} detections"),
     )
     detections = result.detections
-    summary.detections, summary.skipped_images = len(detections), list(result.skipped)
+    skipped = skipped_images(survey.problems, result)
+    summary.detections, summary.skipped_images = len(detections), skipped
     meta = detect_metadata(
-        survey.roots, config.detector_dir, info.path, weights_sha, config.detect, result
+        survey.roots, config.detector_dir, info.path, weights_sha, config.detect, result, skipped
     )
     summary.files.append(
         write_table(detections, run_dir / "detections.parquet", "detections", meta)

@@ -10,7 +10,7 @@ import typer
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import device_option, threads_option
 from signhunter.detect.config import DetectConfig
-from signhunter.metadata import detect_metadata
+from signhunter.metadata import detect_metadata, skipped_images
 
 MAX_LISTED = 10
 _D = DetectConfig()
@@ -139,7 +139,10 @@ def detect_command(
             on_chunk=advance,
         )
     seconds = time.perf_counter() - t0
-    metadata = detect_metadata(survey.roots, model_dir, info.path, weights_sha, config, result)
+    skipped = skipped_images(survey.problems, result)
+    metadata = detect_metadata(
+        survey.roots, model_dir, info.path, weights_sha, config, result, skipped
+    )
     where = write_table(result.detections, out, "detections", metadata=metadata)
     if work is not None:
         remove_work_dir(work)
@@ -151,7 +154,7 @@ def detect_command(
             if boxes_only
             else f"({result.offsets} offsets), "
         )
-        + f"{len(result.skipped)} skipped images, {seconds:.1f} s ({rate:.2f} frames/s"
+        + f"{len(skipped)} skipped images, {seconds:.1f} s ({rate:.2f} frames/s"
         + (
             f"; {result.reused_chunks} parts reused from an interrupted run"
             if result.reused_chunks
@@ -159,7 +162,7 @@ def detect_command(
         )
         + f") -> {where}"
     )
-    for path, reason in result.skipped[:MAX_LISTED]:
+    for path, reason in skipped[:MAX_LISTED]:
         console.print(f"  [yellow]skipped[/] {escape(path)}: {escape(reason)}", soft_wrap=True)
-    if len(result.skipped) > MAX_LISTED:
-        console.print(f"  and {len(result.skipped) - MAX_LISTED} more")
+    if len(skipped) > MAX_LISTED:
+        console.print(f"  and {len(skipped) - MAX_LISTED} more (see signhunter inspect)")

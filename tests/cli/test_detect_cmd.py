@@ -142,3 +142,27 @@ def test_an_empty_segment_is_named_and_skipped(trained, tmp_path):
         ["detect", str(survey / "empty"), "-o", str(out), "--model", str(model)],
     )
     assert only_empty.exit_code == 1 and "no usable frame" in only_empty.output
+
+
+def test_a_zero_byte_image_is_named_and_counted(trained, tmp_path):
+    """The reader skips the frame (corrupt-image); detect's summary counts and names it, and
+    the detections table records it (it was dropped without a word)."""
+    import shutil
+
+    root, model, _ = trained
+    survey = tmp_path / "survey"
+    shutil.copytree(root / "seg0", survey / "seg0")
+    first = sorted((survey / "seg0" / "JPEGImages").iterdir())[0]
+    first.write_bytes(b"")
+    out = tmp_path / "d.parquet"
+    result = runner.invoke(
+        build_app(),
+        ["detect", str(survey), "-o", str(out), "--model", str(model), "--workers", "0"],
+    )
+    assert result.exit_code == 0, result.output
+    assert "2 frames" in result.output and "1 skipped images" in result.output
+    assert f"skipped {first}: not an image" in result.output
+    from signhunter.tables import read_table
+
+    meta = read_table(out, "detections").attrs["signhunter"]
+    assert meta["skipped_images"] == [str(first)]
