@@ -119,3 +119,30 @@ def read_sources(paths, weights=None):
         for p, g, w in zip(paths, groups, weights or [1.0] * len(paths), strict=True)
     ]
     return survey, sources
+
+
+def read_detections_for(paths, survey):
+    """The detections tables ``paths`` (a trainer's ``--negatives`` / ``--unboxed``), their
+    segments renamed to the names ``survey`` gives the same folders: a table made by
+    ``detect data/train/seg_000`` says ``seg_000``, a trainer over ``data/train data/backdrop``
+    calls it ``train/seg_000``. A segment is matched by its folder (the table's ``segments``
+    metadata); one whose folder the survey does not hold keeps its name (and matches nothing)."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    from signhunter.tables import read_table
+
+    by_folder = {Path(folder).resolve(): name for name, folder in survey.roots.items()}
+    parts = []
+    for path in paths:
+        df = read_table(path, "detections")
+        folders = df.attrs.get("signhunter", {}).get("segments") or {}
+        names = {
+            str(seg): by_folder.get(Path(folder).resolve(), str(seg))
+            for seg, folder in folders.items()
+            if isinstance(folder, str)
+        }
+        segment = [names.get(s, s) for s in df["segment"]]
+        parts.append(df.assign(segment=segment))
+    return pd.concat(parts, ignore_index=True)

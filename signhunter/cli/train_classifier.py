@@ -10,6 +10,7 @@ import typer
 from signhunter.cli.common import (
     handle_errors,
     progress,
+    read_detections_for,
     read_sources,
     stderr_console,
     training_command,
@@ -139,11 +140,7 @@ def train_classifier_command(
     survey, sources = read_sources(paths)
     mined = None
     if negatives:
-        import pandas as pd
-
-        from signhunter.tables import read_table
-
-        mined = pd.concat([read_table(p, "detections") for p in negatives], ignore_index=True)
+        mined = read_detections_for(negatives, survey)
     with progress(console) as bar:
         tasks = {
             "crops": bar.add_task("cropping", total=None, info=""),

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pandas as pd
 import typer
 
 from signhunter.cli.common import (
     handle_errors,
     progress,
+    read_detections_for,
     read_sources,
     stderr_console,
     training_command,
@@ -209,9 +209,7 @@ def train_detector_command(
     survey, sources = read_sources(paths, weight)
     ignore = None
     if unboxed:
-        from signhunter.tables import read_table
-
-        dets = pd.concat([read_table(p, "detections") for p in unboxed], ignore_index=True)
+        dets = read_detections_for(unboxed, survey)
         ignore = unboxed_regions(dets, survey.annotations, survey.frames, unboxed_score)
         console.print(
             f"{len(ignore)} unboxed signs ignored by the loss (from {len(dets)} detections)"

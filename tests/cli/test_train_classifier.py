@@ -81,3 +81,30 @@ def test_a_classifier_is_refused_beside_a_detector_with_its_own_classes(tmp_path
     )
     assert result.exit_code == 2 and "class-agnostic" in result.output
     assert "Traceback" not in result.output
+
+
+def test_negatives_of_one_path_match_the_longer_names_of_a_mixed_run(tmp_path):
+    """``detect data/train/seg_000`` names its segment ``seg_000``; a trainer over two paths
+    that both hold ``seg_000`` calls it ``train/seg_000``: the table is matched by folder (its
+    mined false positives were silently none)."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from signhunter.cli.common import read_detections_for
+    from signhunter.tables import write_table
+
+    folder = tmp_path / "train" / "seg_000"
+    folder.mkdir(parents=True)
+    row = dict(
+        segment="seg_000", image="JPEGImages/000000.jpg", frame=0, camera_lat=44.0,
+        camera_lon=-73.0, camera_heading=0.0, detection_id=0, label="R1-1", score=0.9,
+        x1=1.0, y1=1.0, x2=9.0, y2=9.0, forward_m=10.0, left_m=1.0, lat=44.0001, lon=-73.0,
+    )  # fmt: skip
+    df = pd.DataFrame([row, dict(row, segment="elsewhere", detection_id=1)])
+    path = tmp_path / "mine.parquet"
+    meta = {"segments": {"seg_000": str(folder), "elsewhere": str(tmp_path / "x")}}
+    write_table(df, path, "detections", metadata=meta)
+    survey = SimpleNamespace(roots={"train/seg_000": folder, "backdrop/seg_000": tmp_path / "b"})
+    got = read_detections_for([path], survey)
+    assert list(got["segment"]) == ["train/seg_000", "elsewhere"]
