@@ -96,6 +96,18 @@ def read_arts_segment(
                 )
             )
             continue
+        if len(xml_paths) > 1 and len({p.read_bytes() for p in xml_paths}) > 1:
+            names = ", ".join(p.name for p in xml_paths)
+            problems.append(  # which one holds this frame's pose? neither is guessed
+                Problem(
+                    str(xml_paths[1]),
+                    f"{len(xml_paths)} different annotation files for one frame ({names}); "
+                    "frame skipped",
+                    "duplicate-xml",
+                    SKIPS_FRAME,
+                )
+            )
+            continue
         xml_path = xml_paths[0]
         if not img_paths:
             problems.append(

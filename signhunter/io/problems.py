@@ -49,5 +49,6 @@ KINDS = {
     "duplicate-id": "the same sign id twice in one image",
     "missing-label": "an object without <name>",
     "duplicate-stem": "two images with the same file stem",
+    "duplicate-xml": "two different annotation files for one frame",
     "empty-segment": "a segment with no usable frame",
 }

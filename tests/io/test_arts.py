@@ -573,3 +573,24 @@ def test_location_none_is_a_box_only_object_and_round_trips():
 def test_an_empty_location_is_still_a_bad_sign_position():
     ann = parse_annotation_xml(_xml(objects=_obj(loc="<location></location>")).encode(), "a.xml")
     assert ann.objects == [] and [p.kind for p in ann.problems] == ["bad-sign-position"]
+
+
+def test_two_different_annotation_files_for_one_frame_skip_it(tmp_path, mk):
+    """``b.xml`` and ``b.XML`` (another frame's pose in one of them): the frame is skipped and
+    named, never read with a guessed pose; two identical copies are one file."""
+
+    def at(lat):
+        return _xml(f"<Location><Latitude>{lat}</Latitude><Longitude>-73.2</Longitude>"
+                    "<Cam_DOM>90</Cam_DOM></Location>")  # fmt: skip
+
+    seg = tmp_path / "seg"
+    mk.write_arts_frame(seg, "a", xml=at(44.0))
+    mk.write_arts_frame(seg, "b", xml=at(44.001))
+    (seg / "Annotations" / "b.XML").write_text(at(44.5))
+    frames, _, problems = read_arts_segment(seg, "seg")
+    assert list(frames["image"]) == ["JPEGImages/a.jpg"]
+    dup = [p for p in problems if p.kind == "duplicate-xml"]
+    assert len(dup) == 1 and "b.XML" in dup[0].message and "b.xml" in dup[0].message
+    (seg / "Annotations" / "b.XML").write_bytes((seg / "Annotations" / "b.xml").read_bytes())
+    frames, _, problems = read_arts_segment(seg, "seg")
+    assert len(frames) == 2 and not [p for p in problems if p.kind == "duplicate-xml"]
