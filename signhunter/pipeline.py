@@ -64,6 +64,11 @@ class RunSummary:
     metrics: dict | None = None
     seconds: dict[str, float] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
+    removed: list[str] = field(default_factory=list)  # an earlier run's files this one replaced
+
+
+# what a run writes only where the data carries truth; an earlier run's are removed otherwise
+TRUTH_FILES = ("metrics.json", "matches.parquet", "report.html")
 
 
 def run_pipeline(
@@ -200,4 +205,12 @@ def run_pipeline(
         summary.files.append(str(run_dir / "report.html"))
         report("report", 1, 1, "")
         summary.seconds["report"] = clock() - t0
+    # an earlier run into this folder on data with truth left its scores: they are not this
+    # run's, and `report` would show them beside the new signs
+    written = {Path(f).name for f in summary.files}
+    for name in TRUTH_FILES:
+        stale = run_dir / name
+        if name not in written and stale.is_file():
+            stale.unlink()
+            summary.removed.append(str(stale))
     return summary

@@ -158,3 +158,27 @@ def test_run_with_an_unknown_sign_filter_fails_before_detecting(world, tmp_path)
     )
     assert r.exit_code != 0 and "unknown sign filter 'best': expected one of" in r.output
     assert not (tmp_path / "r" / "detections.parquet").exists()
+
+
+def test_run_on_data_without_truth_removes_an_earlier_runs_scores(world, tmp_path):
+    """A second run into a folder, on data without annotations, left the first run's
+    metrics.json, matches.parquet and report.html beside its new signs."""
+    import re
+    import shutil
+
+    bare = tmp_path / "bare"
+    shutil.copytree(world, bare, ignore=shutil.ignore_patterns("truth"))
+    for xml in bare.rglob("*.xml"):  # the same frames and poses, no annotated sign
+        xml.write_text(re.sub(r"<object>.*?</object>", "", xml.read_text(), flags=re.S))
+    out = tmp_path / "run"
+    out.mkdir()
+    for name in ("metrics.json", "matches.parquet", "report.html"):
+        (out / name).write_text("from an earlier run")
+    r = CliRunner().invoke(
+        build_app(), ["run", str(bare), "-o", str(out), "--workers", "0", "--threads", "1"]
+    )
+    assert r.exit_code == 0, r.output
+    assert (out / "signs.parquet").is_file()
+    for name in ("metrics.json", "matches.parquet", "report.html"):
+        assert not (out / name).exists(), name
+    assert "removed an earlier run's metrics.json, matches.parquet, report.html" in r.output

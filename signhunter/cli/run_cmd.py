@@ -127,5 +127,8 @@ def run_command(
             f"[yellow]{summary.problems} problem(s) reading the segments[/] "
             "(signhunter inspect lists them)"
         )
+    if summary.removed:
+        names = ", ".join(Path(p).name for p in summary.removed)
+        console.print(f"removed an earlier run's {names} (no truth in these data to score)")
     where = output / "report.html" if summary.metrics is not None else output
     console.print(f"run folder: {output}" + (f"; report: {where}" if summary.metrics else ""))
