@@ -34,6 +34,29 @@ class ModelError(SignhunterError):
     """A model folder that is incomplete, corrupt, or of another version."""
 
 
+class OutputError(SignhunterError):
+    """An output that cannot be written: a read-only folder, a full disk, a folder where a
+    file goes (:func:`output_error` turns the operating system's error into one line)."""
+
+
+def output_error(err: OSError, path: str | Path) -> OutputError:
+    """The one-line OutputError for an OSError raised while writing ``path``."""
+    import errno
+
+    messages = {
+        errno.EACCES: "cannot write here: permission denied",
+        errno.EPERM: "cannot write here: permission denied",
+        errno.EROFS: "cannot write here: read-only file system",
+        errno.ENOSPC: "cannot write: no space left on the device",
+        errno.EDQUOT: "cannot write: disk quota exceeded",
+        errno.EISDIR: "is a folder; give a file name to write",
+        errno.ENOTDIR: "a part of this path is a file, not a folder",
+        errno.ENOENT: "folder does not exist",
+    }
+    reason = messages.get(err.errno, f"cannot write ({err.strerror or err})")
+    return OutputError(reason, path)
+
+
 class ConfigError(SignhunterError):
     """An option value out of range or an unknown name."""
 

@@ -26,7 +26,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from signhunter import __version__
-from signhunter.errors import ConfigError, InputError, SchemaError
+from signhunter.errors import ConfigError, InputError, OutputError, SchemaError, output_error
 from signhunter.schema import (  # noqa: F401 (re-exported: readers look here)
     ANNOTATIONS,
     DETECTIONS,
@@ -321,7 +321,12 @@ def atomic_write(path: Path, write) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
         raise InputError("folder does not exist", parent)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
+    if path.is_dir():
+        raise OutputError("is a folder; give a file name to write", path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
+    except OSError as err:
+        raise output_error(err, path) from None
     try:
         # mkstemp makes the file owner-only; give it the mode a plain open() would have
         umask = os.umask(0)
@@ -332,11 +337,13 @@ def atomic_write(path: Path, write) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(err, OSError):  # a full disk, a folder gone read-only mid-write
+            raise output_error(err, path) from None
         raise
 
 
@@ -344,9 +351,33 @@ def atomic_write_text(path: Path, text: str) -> None:
     atomic_write(Path(path), lambda f: f.write(text.encode()))
 
 
+def check_output(path: Path | str, folder: bool = False) -> None:
+    """Refuse, before any work, an output that cannot be written: a file name that is a
+    folder (``folder``: a run folder that is a file), a parent folder that is missing (a run
+    folder's parents are made) or not writable. The write itself maps what is left (a full
+    disk) to one line too (:func:`atomic_write`)."""
+    path = Path(path)
+    if folder:
+        if path.exists() and not path.is_dir():
+            raise OutputError("is a file; give a folder for the run", path)
+        where = path
+        while not where.exists():  # the nearest folder that exists is where it is made
+            where = where.parent
+    else:
+        if path.is_dir():
+            raise OutputError("is a folder; give a file name to write", path)
+        where = path.parent if str(path.parent) else Path(".")
+        if not where.is_dir():
+            raise InputError("folder does not exist", where)
+    if not os.access(where, os.W_OK):
+        raise OutputError("cannot write here: permission denied", where)
+
+
 def resolve_output(output: Path | str | None, what: str = "table") -> str:
     """Where a stage writes: ``-o`` if given, else standard output when it is not a terminal."""
     if output is not None:
+        if str(output) != STDIO:
+            check_output(output)
         return str(output)
     if sys.stdout is not None and not sys.stdout.isatty():
         return STDIO

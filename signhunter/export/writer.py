@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from signhunter.errors import InputError, unknown_name
-from signhunter.tables import atomic_write_text
+from signhunter.errors import InputError, OutputError, output_error, unknown_name
+from signhunter.tables import atomic_write_text, check_output
 
 FORMATS = {
     ".geojson": "GeoJSON",
@@ -52,14 +52,21 @@ def export_signs(signs: pd.DataFrame, path: str | Path) -> str:
     else:
         from signhunter.export.ogr import write_ogr
 
+        check_output(path)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
         os.close(fd)
         os.unlink(tmp)  # GDAL creates the file itself (an empty one is not a GeoPackage)
         try:
             write_ogr(signs, Path(tmp), fmt)
             os.replace(tmp, path)
-        except BaseException:
+        except BaseException as err:
             for leftover in Path(tmp).parent.glob(Path(tmp).name + "*"):
                 leftover.unlink(missing_ok=True)
+            if isinstance(err, OSError):
+                raise output_error(err, path) from None
+            if isinstance(err, Exception) and type(err).__module__.startswith("pyogrio"):
+                # GDAL's message on a full disk is kilobytes of SQL: its first line says it
+                first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+                raise OutputError(f"GDAL could not write the {fmt} file ({first})", path) from None
             raise
     return fmt
