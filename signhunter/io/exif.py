@@ -92,22 +92,20 @@ def read_exif_info(path: str | Path) -> ExifInfo:
     Raises InputError when the file is missing or not a readable image. A photo without a
     usable GPS position comes back with ``lat``/``lon`` None and ``gps_problem`` saying why.
     """
-    from PIL import Image, UnidentifiedImageError
+    from signhunter.io.images import open_header
 
     path = Path(path)
     name = str(path)
     if not path.exists():
         raise InputError("image not found", path)
-    try:
-        with Image.open(path) as im:
-            width, height = im.size
+    with open_header(path, path) as im:  # the pixel cap, from the header alone
+        width, height = im.size
+        try:
             exif = im.getexif()
             gps = exif.get_ifd(GPS_IFD)
             exif_ifd = exif.get_ifd(EXIF_IFD)
-    except UnidentifiedImageError:
-        raise InputError("not an image (unrecognised header)", path) from None
-    except (OSError, ValueError, SyntaxError) as err:
-        raise InputError(f"cannot read image header ({err})", path) from None
+        except (OSError, ValueError, SyntaxError) as err:
+            raise InputError(f"cannot read the EXIF header ({err})", path) from None
 
     problems: list[Problem] = []
     lat = lon = None

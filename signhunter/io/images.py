@@ -5,6 +5,11 @@ corrupt or truncated image, so a caller can record it and go on with the next fr
 
 Pixels are returned in the stored orientation (the EXIF Orientation tag is not applied), so
 the array, :func:`image_size` and the boxes of an annotation all use the same pixel grid.
+
+**A pixel cap** (:data:`MAX_PIXELS`, 100 megapixels: a 360-degree rig's 11.9K x 5.9K frame
+fits): an image whose header claims more is refused from the header alone, before a byte of
+it is decoded, as any other bad image (a decompression bomb claims 20000 x 20000 in a few
+kilobytes; decoding 12000 x 12000 costs 7 GB).
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from signhunter.errors import InputError
+
+MAX_PIXELS = 100_000_000
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png")
 JPEG_SUFFIXES = (".jpg", ".jpeg")
@@ -52,12 +59,56 @@ def jpeg_is_complete(data: bytes) -> bool:
     return sos >= 0 and data.find(_EOI, sos) >= 0
 
 
+class PixelCapError(InputError):
+    """An image refused for its size alone (a decompression bomb, or just too large)."""
+
+
+def check_pixels(width: int, height: int, path, max_pixels: int = MAX_PIXELS) -> None:
+    """InputError for an image over the pixel cap (or of no pixels)."""
+    if width <= 0 or height <= 0:
+        raise InputError(f"image header gives size {width}x{height}", path)
+    if width * height > max_pixels:
+        raise PixelCapError(
+            f"image of {width}x{height} ({width * height / 1e6:.0f} MP) is over the "
+            f"{max_pixels / 1e6:.0f} MP cap (a decompression bomb?); not decoded",
+            path,
+        )
+
+
+def open_header(source, path):
+    """``PIL.Image`` of ``source`` (a path or a file object) with only its header read:
+    PIL's own decompression-bomb checks become the pixel cap's one-line InputError, and its
+    size is checked against :data:`MAX_PIXELS`. Use as a context manager."""
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(source)
+    except Image.DecompressionBombError as err:
+        raise PixelCapError(f"image over PIL's pixel limit, not decoded ({err})", path) from None
+    except UnidentifiedImageError:
+        raise InputError("not an image (unrecognised header)", path) from None
+    except (OSError, ValueError, SyntaxError) as err:
+        raise InputError(f"cannot read image header ({err})", path) from None
+    try:
+        check_pixels(*im.size, path)
+    except InputError:
+        im.close()
+        raise
+    return im
+
+
 def read_image(path: str | Path) -> np.ndarray:
     """Decode an image file to an ``(H, W, 3)`` uint8 RGB array.
 
     Raises InputError for a missing, empty, corrupt or truncated file (a JPEG must end its
     scan with an end-of-image marker: a file cut short would otherwise decode as grey rows).
     """
+    import io
+
     import cv2  # lazily: the CLI imports this module at start-up
 
     path = Path(path)
@@ -65,6 +116,13 @@ def read_image(path: str | Path) -> np.ndarray:
     is_jpeg = data.startswith(_SOI)
     if is_jpeg and not jpeg_is_complete(data):
         raise InputError("truncated JPEG (no end-of-image marker after the last scan)", path)
+    try:  # the pixel cap, from the header alone; a header PIL cannot read is cv2's to judge
+        with open_header(io.BytesIO(data), path):
+            pass
+    except PixelCapError:
+        raise
+    except InputError:
+        pass
     flags = cv2.IMREAD_COLOR | cv2.IMREAD_IGNORE_ORIENTATION
     try:
         bgr = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), flags)
@@ -78,18 +136,9 @@ def read_image(path: str | Path) -> np.ndarray:
 
 def image_size(path: str | Path) -> tuple[int, int]:
     """``(width, height)`` of an image from its header only (no pixel decode)."""
-    from PIL import Image, UnidentifiedImageError
-
     path = Path(path)
     if not path.exists():
         raise InputError("image not found", path)
-    try:
-        with Image.open(path) as im:
-            width, height = im.size
-    except UnidentifiedImageError:
-        raise InputError("not an image (unrecognised header)", path) from None
-    except (OSError, ValueError, SyntaxError) as err:
-        raise InputError(f"cannot read image header ({err})", path) from None
-    if width <= 0 or height <= 0:
-        raise InputError(f"image header gives size {width}x{height}", path)
+    with open_header(path, path) as im:
+        width, height = im.size
     return int(width), int(height)

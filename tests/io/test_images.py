@@ -53,3 +53,30 @@ def test_image_size_errors(tmp_path):
     (tmp_path / "bad.jpg").write_bytes(b"hello")
     with pytest.raises(InputError, match="not an image"):
         image_size(tmp_path / "bad.jpg")
+
+
+@pytest.mark.parametrize("side", [12000, 20000])
+def test_a_decompression_bomb_is_refused_from_its_header(tmp_path, side):
+    """A JPEG whose header claims side x side pixels in a few kilobytes: the 12000 one was
+    decoded (7 GB), the 20000 one raised PIL's DecompressionBombError through inspect and
+    detect. Both are one InputError from the header alone, for each way in."""
+    from signhunter.io.exif import read_exif_info as read_exif
+    from signhunter.io.images import PixelCapError
+
+    path = tmp_path / "bomb.jpg"
+    path.write_bytes(_jpeg_claiming(side, side))
+    for read in (image_size, read_image, read_exif):
+        with pytest.raises(PixelCapError, match=rf"{side}x{side}|pixel limit"):
+            read(path)
+
+
+def _jpeg_claiming(width: int, height: int) -> bytes:
+    """A tiny real JPEG whose SOF0 frame header is rewritten to claim ``width x height``."""
+    import cv2
+
+    ok, buf = cv2.imencode(".jpg", np.zeros((8, 8, 3), np.uint8))
+    data = bytearray(buf.tobytes())
+    sof = data.find(b"\xff\xc0")
+    data[sof + 5 : sof + 7] = height.to_bytes(2, "big")
+    data[sof + 7 : sof + 9] = width.to_bytes(2, "big")
+    return bytes(data)
