@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -46,7 +47,9 @@ from signhunter.detect.config import DetectConfig
 from signhunter.errors import InputError
 
 MANIFEST = "manifest.json"
-PARTS_VERSION = 2  # the part files' columns (2: sign_score, offsets from the range model)
+PARTS_VERSION = (
+    3  # the part files (2: sign_score, offsets from the range model; 3: file signatures)
+)
 _PART_COLUMNS = [c for c in tables.DETECTIONS.names if c not in ("detection_id", "lat", "lon")]
 CLASSIFIER_COLUMNS = ["det_score", "class_score", "sign_score"]  # extra columns, two-stage
 
@@ -136,24 +139,42 @@ def _part_paths(work_dir: Path, chunk: int) -> tuple[Path, Path]:
     return work_dir / f"part-{chunk:06d}.parquet", work_dir / f"part-{chunk:06d}.json"
 
 
-def _load_part(work_dir: Path, chunk: int):
+def file_signature(paths) -> list:
+    """``[size, mtime_ns]`` of each file (None for one that is gone): what a part of an
+    interrupted run was made from. A repaired, replaced or touched image changes it."""
+    out = []
+    for p in paths:
+        try:
+            st = os.stat(p)
+            out.append([st.st_size, st.st_mtime_ns])
+        except OSError:
+            out.append(None)
+    return out
+
+
+def _load_part(work_dir: Path, chunk: int, files=None):
+    """A finished part, or None: missing, unreadable, or made from other files than
+    ``files``' signature (an image repaired since: its frames are detected again)."""
     data, done = _part_paths(work_dir, chunk)
     if not (data.is_file() and done.is_file()):
         return None
     try:
         info = json.loads(done.read_text())
+        if files is not None and info.get("files") != file_signature(files):
+            return None
         df = pd.read_parquet(data)
-    except (OSError, ValueError):
+    except (OSError, ValueError, AttributeError):
         return None
     for c in ("segment", "image", "label"):
         df[c] = df[c].astype(object)
     return df, [tuple(s) for s in info.get("skipped", [])]
 
 
-def _save_part(work_dir: Path, chunk: int, df: pd.DataFrame, skipped) -> None:
+def _save_part(work_dir: Path, chunk: int, df: pd.DataFrame, skipped, files=()) -> None:
     data, done = _part_paths(work_dir, chunk)
     tables.atomic_write(data, lambda f: df.to_parquet(f, index=False))
-    tables.atomic_write_text(done, json.dumps({"skipped": [list(s) for s in skipped]}) + "\n")
+    doc = {"skipped": [list(s) for s in skipped], "files": file_signature(files)}
+    tables.atomic_write_text(done, json.dumps(doc) + "\n")
 
 
 def _relabel(images, outputs, classifier) -> list[dict]:
@@ -323,11 +344,14 @@ def detect(
         list(range(s, min(s + config.chunk_frames, n))) for s in range(0, n, config.chunk_frames)
     ]
     results: dict[int, tuple[pd.DataFrame, list]] = {}
+    paths = [
+        str(Path(roots[s]) / im) for s, im in zip(frames["segment"], frames["image"], strict=False)
+    ]
     if work_dir is not None:
         work_dir = Path(work_dir)
         _prepare_work_dir(work_dir, run_key(frames, model_id, config, classes))
         for c in range(len(chunks)):
-            part = _load_part(work_dir, c)
+            part = _load_part(work_dir, c, [paths[i] for i in chunks[c]])
             if part is not None:
                 results[c] = part
     reused = len(results)
@@ -344,10 +368,6 @@ def detect(
             batches.append(idx[s : s + config.batch_size])
             batch_chunk.append(c)
     if batches:
-        paths = [
-            str(Path(roots[s]) / im)
-            for s, im in zip(frames["segment"], frames["image"], strict=False)
-        ]
         sizes = list(zip(frames["width"].astype(int), frames["height"].astype(int), strict=False))
         loader = DataLoader(
             FrameImages(paths, sizes),
@@ -394,7 +414,7 @@ def detect(
                     )
                     results[c] = (part, cur_skipped)
                     if work_dir is not None:
-                        _save_part(work_dir, c, part, cur_skipped)
+                        _save_part(work_dir, c, part, cur_skipped, [paths[i] for i in chunks[c]])
                     done_frames += len(chunks[c])
                     total_dets += len(part)
                     if on_chunk is not None:

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import detect_world as world_mod
@@ -113,3 +114,25 @@ def test_sign_here_score_is_what_the_threshold_cuts():
     one = pd.DataFrame({"score": [0.3]})
     assert sign_here_score(two).tolist() == [0.8 * 0.5]
     assert sign_here_score(one).tolist() == [0.3]
+
+
+def test_a_repaired_image_is_detected_again_on_resume(tiny_model, tmp_path):
+    """Interrupted with a truncated frame (skipped in its part), the frame repaired, resumed:
+    the repaired frame's part is made again (it was reused, its detections missing), the
+    others reused; the table equals an uninterrupted run on the repaired images."""
+    from signhunter.io.segments import read_survey
+
+    world_mod.write_world(tmp_path / "w", n_segments=1, n_frames=4)
+    survey = read_survey([tmp_path / "w"])
+    image = tmp_path / "w" / "seg0" / "JPEGImages" / "000001.jpg"
+    good = image.read_bytes()
+    image.write_bytes(good[: len(good) // 2])  # truncated: skipped by detect
+    one = replace(ALL, chunk_frames=1)
+    work = tmp_path / ".d.parquet.parts"
+    first = detect(survey.frames, survey.roots, tiny_model, one, work_dir=work, model_id="m")
+    assert [Path(p).name for p, _ in first.skipped] == ["000001.jpg"]
+    image.write_bytes(good)  # repaired
+    again = detect(survey.frames, survey.roots, tiny_model, one, work_dir=work, model_id="m")
+    fresh = detect(survey.frames, survey.roots, tiny_model, one)
+    assert again.reused_chunks == 3 and not again.skipped
+    pd.testing.assert_frame_equal(again.detections, fresh.detections)
