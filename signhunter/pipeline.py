@@ -77,29 +77,38 @@ def run_pipeline(
     config: RunConfig | None = None,
     progress: Progress | None = None,
 ) -> RunSummary:
-    """Run every stage on the segments under ``paths`` and write the run folder ``run_dir``."""
-    from signhunter.condense.stage import condense
-    from signhunter.detect.stage import detect, remove_work_dir
-    from signhunter.detect.weights import load_model, model_fingerprint
-    from signhunter.errors import InputError, output_error
-    from signhunter.evaluate.metrics import metrics_json
-    from signhunter.evaluate.stage import evaluate
-    from signhunter.io.segments import find_segments, read_survey
-    from signhunter.report.data import load_run
-    from signhunter.report.html import build_report
-    from signhunter.tables import atomic_write_text, check_output, write_table
-    from signhunter.track.images import image_loader, with_image_sizes
-    from signhunter.track.stage import track
-    from signhunter.track.trackers import get_tracker
+    """Run every stage on the segments under ``paths`` and write the run folder ``run_dir``
+    (one run at a time: a second one into the same folder is refused, :mod:`signhunter.locks`)."""
+    from signhunter.errors import output_error
+    from signhunter.locks import output_lock
+    from signhunter.tables import check_output
 
-    config = config or RunConfig()
-    report = progress or (lambda stage, done, total, info: None)
     run_dir = Path(run_dir)
     check_output(run_dir, folder=True)  # a file, or a folder not ours to write: before any work
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise output_error(err, run_dir) from None
+    with output_lock(run_dir):
+        return _run(paths, run_dir, config or RunConfig(), progress)
+
+
+def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> RunSummary:
+    from signhunter.condense.stage import condense
+    from signhunter.detect.stage import detect, remove_work_dir
+    from signhunter.detect.weights import load_model, model_fingerprint
+    from signhunter.errors import InputError
+    from signhunter.evaluate.metrics import metrics_json
+    from signhunter.evaluate.stage import evaluate
+    from signhunter.io.segments import find_segments, read_survey
+    from signhunter.report.data import load_run
+    from signhunter.report.html import build_report
+    from signhunter.tables import atomic_write_text, write_table
+    from signhunter.track.images import image_loader, with_image_sizes
+    from signhunter.track.stage import track
+    from signhunter.track.trackers import get_tracker
+
+    report = progress or (lambda stage, done, total, info: None)
     summary = RunSummary(run_dir=run_dir)
     clock = time.perf_counter
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 import typer
@@ -10,6 +11,7 @@ import typer
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import device_option, threads_option
 from signhunter.detect.config import DetectConfig
+from signhunter.locks import output_lock
 from signhunter.metadata import detect_metadata, skipped_images
 
 MAX_LISTED = 10
@@ -80,8 +82,8 @@ def detect_command(
     """Detect traffic signs in every frame: box, class, score, camera-frame offset and GPS."""
     from rich.markup import escape
 
-    from signhunter.detect.stage import detect, remove_work_dir
-    from signhunter.detect.weights import load_model, model_fingerprint
+    from signhunter.detect.stage import remove_work_dir
+    from signhunter.detect.weights import load_model
     from signhunter.errors import InputError
     from signhunter.io.segments import find_segments, read_survey
     from signhunter.tables import resolve_output, write_table
@@ -119,6 +121,25 @@ def detect_command(
     if len(survey.frames) == 0:
         raise InputError("no usable frame in any segment", ", ".join(str(p) for p in paths))
     work = work_dir_for(out)
+    with output_lock(out) if work is not None else nullcontext():
+        result, weights_sha, seconds = _detect_locked(
+            survey, model, info, config, work, resume, console
+        )
+        skipped = skipped_images(survey.problems, result)
+        metadata = detect_metadata(
+            survey.roots, model_dir, info.path, weights_sha, config, result, skipped
+        )
+        where = write_table(result.detections, out, "detections", metadata=metadata)
+        if work is not None:
+            remove_work_dir(work)
+    _summary(console, result, skipped, boxes_only, seconds, where)
+
+
+def _detect_locked(survey, model, info, config, work, resume, console):
+    """The detect pass under the output's lock: ``(result, model fingerprint, seconds)``."""
+    from signhunter.detect.stage import detect, remove_work_dir
+    from signhunter.detect.weights import model_fingerprint
+
     if work is not None and not resume:
         remove_work_dir(work)
     weights_sha = model_fingerprint(info.path)  # detector (+ its crop classifier)
@@ -138,14 +159,12 @@ def detect_command(
             model_id=weights_sha,
             on_chunk=advance,
         )
-    seconds = time.perf_counter() - t0
-    skipped = skipped_images(survey.problems, result)
-    metadata = detect_metadata(
-        survey.roots, model_dir, info.path, weights_sha, config, result, skipped
-    )
-    where = write_table(result.detections, out, "detections", metadata=metadata)
-    if work is not None:
-        remove_work_dir(work)
+    return result, weights_sha, time.perf_counter() - t0
+
+
+def _summary(console, result, skipped, boxes_only, seconds, where) -> None:
+    from rich.markup import escape
+
     rate = result.n_frames / seconds if seconds > 0 else float("inf")
     console.print(
         f"{result.n_frames} frames, {len(result.detections)} detections "

@@ -166,3 +166,14 @@ def test_a_zero_byte_image_is_named_and_counted(trained, tmp_path):
 
     meta = read_table(out, "detections").attrs["signhunter"]
     assert meta["skipped_images"] == [str(first)]
+
+
+def test_a_second_detect_into_the_same_output_is_refused(trained, tmp_path):
+    from signhunter.locks import output_lock
+
+    root, model, _ = trained
+    out = tmp_path / "d.parquet"
+    with output_lock(out):  # another detect is writing it
+        r = runner.invoke(build_app(), ["detect", str(root), "-o", str(out), "--model", str(model)])
+    assert r.exit_code == 1 and "is writing d.parquet" in r.output
+    assert len(r.output.strip().splitlines()) == 1 and not out.exists()
