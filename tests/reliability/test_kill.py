@@ -1,0 +1,95 @@
+"""Fault injection: ``detect`` killed with SIGKILL at every part boundary and during the final
+rename, then run again, gives the table of an uninterrupted run (and never a half file)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import detect_world as world_mod
+import pandas as pd
+import pytest
+import torch
+
+from signhunter.detect.builders import build_model
+from signhunter.detect.weights import save_model
+from signhunter.tables import read_table
+
+pytestmark = pytest.mark.slow  # a dozen short detect processes
+
+N_FRAMES = 3
+
+# run the CLI in a child that SIGKILLs itself at the chosen point (a real kill -9: no
+# finally, no atexit, the lock and the parts left as a crash leaves them)
+CHILD = """
+import os, signal, sys
+import signhunter.detect.stage as stage
+import signhunter.tables as tables
+where, at = sys.argv[1], int(sys.argv[2])
+if where == "part":
+    save = stage._save_part
+    def killing(work_dir, chunk, *a, **k):
+        save(work_dir, chunk, *a, **k)
+        if chunk == at:
+            os.kill(os.getpid(), signal.SIGKILL)
+    stage._save_part = killing
+elif where == "rename":
+    replace = os.replace
+    def killing_replace(src, dst):
+        if str(dst).endswith("d.parquet"):
+            os.kill(os.getpid(), signal.SIGKILL)
+        replace(src, dst)
+    tables.os.replace = killing_replace
+from signhunter.cli.app import main
+sys.argv = ["signhunter", *sys.argv[3:]]
+main()
+"""
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    root = tmp_path_factory.mktemp("kill")
+    world_mod.write_world(root / "w", n_segments=1, n_frames=N_FRAMES)
+    torch.manual_seed(0)
+    save_model(build_model(world_mod.tiny_config()).eval(), root / "model")
+    return root
+
+
+def _detect(root, out, *inject):
+    argv = ["detect", str(root / "w"), "-o", str(out), "--model", str(root / "model"),
+            "--chunk", "1", "--workers", "0", "--threads", "1",
+            "--score-threshold", "0"]  # fmt: skip
+    cmd = [sys.executable, "-c", CHILD, *(inject or ("none", "-1")), *argv]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def whole(setup):
+    out = setup / "whole" / "d.parquet"
+    out.parent.mkdir()
+    r = _detect(setup, out)
+    assert r.returncode == 0, r.stderr[-1500:]
+    return read_table(out, "detections")
+
+
+@pytest.mark.parametrize("at", range(N_FRAMES))
+def test_killed_after_any_part_resumes_to_the_same_table(setup, whole, tmp_path, at):
+    out = tmp_path / "d.parquet"
+    killed = _detect(setup, out, "part", str(at))
+    assert killed.returncode == -9 and not out.exists()
+    again = _detect(setup, out)
+    assert again.returncode == 0, again.stderr[-1500:]
+    assert f"{at + 1} parts reused" in again.stderr.replace("\n", " ")
+    pd.testing.assert_frame_equal(read_table(out, "detections"), whole)
+    assert not list(tmp_path.glob(".*"))  # no lock, no parts, no temporary left
+
+
+def test_killed_during_the_final_rename_leaves_no_half_file(setup, whole, tmp_path):
+    out = tmp_path / "d.parquet"
+    killed = _detect(setup, out, "rename", "0")
+    assert killed.returncode == -9 and not out.exists()
+    again = _detect(setup, out)
+    assert again.returncode == 0, again.stderr[-1500:]
+    pd.testing.assert_frame_equal(read_table(out, "detections"), whole)
