@@ -13,7 +13,7 @@ import os
 import shutil
 from pathlib import Path
 
-from signhunter.errors import InputError
+from signhunter.errors import InputError, output_error
 from signhunter.tables import atomic_write_text
 
 
@@ -22,22 +22,32 @@ class SegmentWriter:
 
     def __init__(self, final: Path):
         self.final = Path(final)
-        self.final.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = self.final.parent / f".{self.final.name}.partial"
-        if self.tmp.exists():
-            shutil.rmtree(self.tmp)
-        (self.tmp / "Annotations").mkdir(parents=True)
-        (self.tmp / "JPEGImages").mkdir()
+        try:
+            self.final.parent.mkdir(parents=True, exist_ok=True)
+            if self.tmp.exists():
+                shutil.rmtree(self.tmp)
+            (self.tmp / "Annotations").mkdir(parents=True)
+            (self.tmp / "JPEGImages").mkdir()
+        except OSError as err:  # a read-only folder: one line, as every output
+            raise output_error(err, self.tmp) from None
 
     def write_frame(self, stem: str, jpeg: bytes, xml: bytes) -> str:
-        (self.tmp / "JPEGImages" / f"{stem}.jpg").write_bytes(jpeg)
-        (self.tmp / "Annotations" / f"{stem}.xml").write_bytes(xml)
+        image = self.tmp / "JPEGImages" / f"{stem}.jpg"
+        try:
+            image.write_bytes(jpeg)
+            (self.tmp / "Annotations" / f"{stem}.xml").write_bytes(xml)
+        except OSError as err:  # a disk that fills: the partial folder is removed by abort
+            raise output_error(err, image) from None
         return f"JPEGImages/{stem}.jpg"
 
     def commit(self) -> None:
-        if self.final.exists():
-            shutil.rmtree(self.final)
-        os.replace(self.tmp, self.final)
+        try:
+            if self.final.exists():
+                shutil.rmtree(self.final)
+            os.replace(self.tmp, self.final)
+        except OSError as err:
+            raise output_error(err, self.final) from None
 
     def abort(self) -> None:
         shutil.rmtree(self.tmp, ignore_errors=True)
@@ -50,7 +60,10 @@ def prepare_out(out: Path, overwrite: bool) -> None:
         raise InputError("exists and is not a folder", out)
     if out.exists() and any(out.iterdir()) and not overwrite:
         raise InputError("folder is not empty; choose a new one or pass --overwrite", out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise output_error(err, out) from None
 
 
 def write_json(path: Path, data: dict) -> None:

@@ -88,3 +88,20 @@ def test_a_full_disk_during_export_is_one_line(tmp_path, signs, monkeypatch):
     code, out = _cli(["export", str(signs), "-o", str(tmp_path / "s.geojson")])
     assert code == 1 and "s.geojson: cannot write: no space left on the device" in out
     assert "Traceback" not in out and not (tmp_path / "s.geojson").exists()
+
+
+def test_a_disk_that_fills_during_synth_is_one_line_and_leaves_no_partial(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    real = Path.write_bytes
+
+    def full(self, data):
+        if self.suffix == ".jpg":
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(self, data)
+
+    monkeypatch.setattr(Path, "write_bytes", full)
+    out = tmp_path / "world"
+    code, text = _cli(["synth", str(out), "--segments", "1", "--frames", "2", "--seed", "1"])
+    assert code == 1 and "no space left on the device" in text and "Traceback" not in text
+    assert not list(out.glob(".*.partial"))  # the partial segment is gone
