@@ -34,6 +34,11 @@ class ModelError(SignhunterError):
     """A model folder that is incomplete, corrupt, or of another version."""
 
 
+class WorkStopped(SignhunterError):
+    """Long work stopped before its end by something outside it (a worker process killed);
+    what was finished is kept, and the same command resumes from it."""
+
+
 class OutputError(SignhunterError):
     """An output that cannot be written: a read-only folder, a full disk, a folder where a
     file goes (:func:`output_error` turns the operating system's error into one line)."""

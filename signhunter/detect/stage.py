@@ -44,7 +44,7 @@ import pandas as pd
 from signhunter import tables
 from signhunter.detect import ranging
 from signhunter.detect.config import DetectConfig
-from signhunter.errors import InputError
+from signhunter.errors import InputError, WorkStopped
 
 MANIFEST = "manifest.json"
 PARTS_VERSION = (
@@ -419,6 +419,15 @@ def detect(
                     total_dets += len(part)
                     if on_chunk is not None:
                         on_chunk(done_frames, n, total_dets)
+        except RuntimeError as err:
+            if "DataLoader worker" not in str(err):
+                raise
+            # a decoding worker killed (out of memory, kill -9): the finished parts are kept
+            raise WorkStopped(
+                f"an image-decoding worker died ({str(err).splitlines()[0]}); "
+                f"{done_frames} of {n} frames done"
+                + ("; run the same command again to resume" if work_dir is not None else "")
+            ) from None
         finally:
             model.score_thresh = saved_thresh
     ordered = [results[c][0] for c in range(len(chunks)) if len(results[c][0])]

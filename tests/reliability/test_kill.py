@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 import detect_world as world_mod
 import pandas as pd
@@ -93,3 +94,41 @@ def test_killed_during_the_final_rename_leaves_no_half_file(setup, whole, tmp_pa
     again = _detect(setup, out)
     assert again.returncode == 0, again.stderr[-1500:]
     pd.testing.assert_frame_equal(read_table(out, "detections"), whole)
+
+
+def test_a_decoding_worker_killed_mid_run_is_one_error_and_resumes(tmp_path, monkeypatch):
+    """``detect --workers 1``: the worker process SIGKILLs itself on the third frame; the run
+    stops with one WorkStopped (the parts finished before it kept: how many depends on the
+    loader's prefetch), and the same call again gives the uninterrupted table with no frame
+    lost or doubled."""
+    import signal
+
+    from signhunter.detect import stage
+    from signhunter.detect.config import DetectConfig
+    from signhunter.errors import WorkStopped
+    from signhunter.io.segments import read_survey
+
+    world_mod.write_world(tmp_path / "w", n_segments=1, n_frames=4)
+    survey = read_survey([tmp_path / "w"])
+    torch.manual_seed(0)
+    model = build_model(world_mod.tiny_config()).eval()
+    cfg = DetectConfig(score_threshold=0.0, num_workers=1, chunk_frames=1)
+    whole = stage.detect(survey.frames, survey.roots, model, replace(cfg, num_workers=0))
+    work = tmp_path / ".d.parquet.parts"
+    get = stage.FrameImages.__getitem__
+    parent = os.getpid()
+
+    def dying(self, i):
+        if i == 2 and os.getpid() != parent:  # in the worker process only
+            os.kill(os.getpid(), signal.SIGKILL)
+        return get(self, i)
+
+    monkeypatch.setattr(stage.FrameImages, "__getitem__", dying)
+    with pytest.raises(WorkStopped, match=r"worker died .* of 4 frames done; run the same"):
+        stage.detect(survey.frames, survey.roots, model, cfg, work_dir=work, model_id="m")
+    saved = len(list(work.glob("part-*.json")))  # what was finished (the prefetch decides)
+    assert saved <= 2
+    monkeypatch.setattr(stage.FrameImages, "__getitem__", get)
+    again = stage.detect(survey.frames, survey.roots, model, cfg, work_dir=work, model_id="m")
+    assert again.reused_chunks == saved
+    pd.testing.assert_frame_equal(again.detections, whole.detections)
