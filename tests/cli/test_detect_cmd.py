@@ -121,49 +121,47 @@ def test_pretrained_coco_without_network_is_a_named_error(trained, tmp_path, mon
     assert "cannot get torchvision's COCO weights" in result.output
 
 
-def test_an_empty_segment_is_named_and_skipped(trained, tmp_path):
+def _one_segment(trained, tmp_path):
+    """(survey folder holding a copy of the tiny world's seg0, model folder)."""
     import shutil
 
     root, model, _ = trained
     survey = tmp_path / "survey"
     shutil.copytree(root / "seg0", survey / "seg0")
+    return survey, model
+
+
+def _detect(survey, model, out):
+    argv = ["detect", str(survey), "-o", str(out), "--model", str(model), "--workers", "0"]
+    return runner.invoke(build_app(), argv)
+
+
+def test_an_empty_segment_is_named_and_skipped(trained, tmp_path):
+    survey, model = _one_segment(trained, tmp_path)
     (survey / "empty" / "Annotations").mkdir(parents=True)
     (survey / "empty" / "JPEGImages").mkdir()
     out = tmp_path / "d.parquet"
-    result = runner.invoke(
-        build_app(),
-        ["detect", str(survey), "-o", str(out), "--model", str(model), "--workers", "0"],
-    )
+    result = _detect(survey, model, out)
     assert result.exit_code == 0, result.output
     assert "skipped segment" in result.output and "empty" in result.output
     assert "3 frames" in result.output and out.is_file()
-    only_empty = runner.invoke(
-        build_app(),
-        ["detect", str(survey / "empty"), "-o", str(out), "--model", str(model)],
-    )
+    only_empty = _detect(survey / "empty", model, out)
     assert only_empty.exit_code == 1 and "no usable frame" in only_empty.output
 
 
 def test_a_zero_byte_image_is_named_and_counted(trained, tmp_path):
     """The reader skips the frame (corrupt-image); detect's summary counts and names it, and
     the detections table records it (it was dropped without a word)."""
-    import shutil
+    from signhunter.tables import read_table
 
-    root, model, _ = trained
-    survey = tmp_path / "survey"
-    shutil.copytree(root / "seg0", survey / "seg0")
+    survey, model = _one_segment(trained, tmp_path)
     first = sorted((survey / "seg0" / "JPEGImages").iterdir())[0]
     first.write_bytes(b"")
     out = tmp_path / "d.parquet"
-    result = runner.invoke(
-        build_app(),
-        ["detect", str(survey), "-o", str(out), "--model", str(model), "--workers", "0"],
-    )
+    result = _detect(survey, model, out)
     assert result.exit_code == 0, result.output
     assert "2 frames" in result.output and "1 skipped images" in result.output
     assert f"skipped {first}: not an image" in result.output
-    from signhunter.tables import read_table
-
     meta = read_table(out, "detections").attrs["signhunter"]
     assert meta["skipped_images"] == [str(first)]
 
