@@ -1,4 +1,5 @@
-"""Road centrelines and the three environments (town, rural road, highway).
+"""Road centrelines and the three environments (town, rural road, highway; their parameters
+are package data, ``synth/data/environments.json``).
 
 A road is a centreline sampled every :data:`STEP_M` metres in a local east/north frame, built
 from straights, curves and (in town) 90-degree turns at intersections. Everything beside the road
@@ -9,7 +10,10 @@ east/north.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib.resources import files
 
 import numpy as np
 
@@ -77,186 +81,30 @@ class Environment:
     stop_s: tuple[float, float] = (2.0, 6.0)  # how long the car stands at a stop (seconds)
 
 
-_ASPHALT = (92, 92, 96)
-_WHITE = (235, 235, 230)
-_YELLOW = (228, 190, 40)
+def _environment(doc: dict) -> Environment:
+    """An :class:`Environment` from its JSON object (lists become tuples, as declared)."""
+    doc = {k: v for k, v in doc.items() if k != "note"}
+    strips = tuple(Strip(s["d0"], s["d1"], tuple(s["colour"])) for s in doc.pop("strips"))
+    marks = tuple(
+        Marking(m["d"], m["width"], tuple(m["colour"]), m["dashed"]) for m in doc.pop("markings")
+    )
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in doc.items()}
+    return Environment(strips=strips, markings=marks, **fields)
 
-ENVIRONMENTS: dict[str, Environment] = {
-    # Town: two 3.3 m lanes, 2.4 m parking lanes, curb and sidewalk (AASHTO urban collector).
-    "town": Environment(
-        name="town",
-        strips=(
-            Strip(-5.7, 5.7, _ASPHALT),
-            Strip(-7.9, -5.7, (168, 166, 160)),
-            Strip(5.7, 7.9, (168, 166, 160)),
-        ),
-        markings=(
-            Marking(-0.12, 0.1, _YELLOW),
-            Marking(0.12, 0.1, _YELLOW),
-            Marking(-3.3, 0.12, _WHITE),
-            Marking(3.3, 0.12, _WHITE),
-        ),
-        car_d=(-1.65, -1.9, -1.4),
-        right_edge=-5.7,
-        left_edge=5.7,
-        speed_kmh=(20.0, 45.0),
-        turn_speed_kmh=14.0,
-        stop_probability=0.65,
-        posts_per_km=50.0,
-        assembly_probability=0.4,
-        sign_offset_m=(0.6, 2.0),  # MUTCD 2A.19: at least 2 ft from the curb face in urban areas
-        mount_height_m=(2.1, 2.6),  # MUTCD 2A.18: at least 7 ft where there are pedestrians
-        left_facing_probability=0.45,
-        trees_per_km=30.0,
-        poles_every_m=38.0,
-        buildings=True,
-        billboards_per_km=0.0,
-        business_signs_per_km=22.0,
-        parked_cars_per_km=35.0,
-        ground=(112, 118, 96),
-        verge=(150, 148, 140),
-        sky_top=(110, 150, 205),
-        sky_horizon=(200, 214, 228),
-        class_bias={
-            "R1": 3.0,
-            "R7": 3.0,
-            "R8": 2.0,
-            "D3": 4.0,
-            "W11": 2.0,
-            "S": 2.0,
-            "D10": 0.05,
-            "E": 0.05,
-            "D1": 0.3,
-            "R2": 1.0,
-            "W1": 0.3,
-        },
-        # double-parked vans, pedestrians, a car turning ahead; red lights and queues stop it
-        knot_m=(40.0, 150.0),
-        slowdowns_per_km=2.0,
-        slowdown_kmh=(5.0, 20.0),
-        slowdown_s=(4.0, 15.0),
-        slowdown_stop_probability=0.2,
-        stop_s=(2.0, 6.0),
-    ),
-    # Rural two-lane road: 3.2 m lanes, narrow shoulder, signs 6-12 ft beyond it.
-    "rural": Environment(
-        name="rural",
-        strips=(
-            Strip(-4.0, 4.0, _ASPHALT),
-            Strip(-5.0, -4.0, (140, 130, 112)),
-            Strip(4.0, 5.0, (140, 130, 112)),
-        ),
-        markings=(
-            Marking(0.0, 0.1, _YELLOW, dashed=True),
-            Marking(-3.2, 0.12, _WHITE),
-            Marking(3.2, 0.12, _WHITE),
-        ),
-        car_d=(-1.6, -1.8, -1.45),
-        right_edge=-4.0,
-        left_edge=4.0,
-        speed_kmh=(30.0, 60.0),
-        turn_speed_kmh=30.0,  # advisory speeds on the sharpest curves (MUTCD W13-1P)
-        stop_probability=0.6,  # minor junctions: stop before crossing the other road
-        posts_per_km=24.0,
-        assembly_probability=0.3,
-        sign_offset_m=(1.8, 3.7),  # MUTCD 2A.19: 6 ft beyond the shoulder, 12 ft from the lane
-        mount_height_m=(1.5, 2.1),  # MUTCD 2A.18: at least 5 ft in rural areas
-        left_facing_probability=0.25,
-        trees_per_km=90.0,
-        poles_every_m=45.0,
-        buildings=False,
-        billboards_per_km=0.8,
-        business_signs_per_km=2.0,
-        parked_cars_per_km=0.0,
-        ground=(86, 112, 58),
-        verge=(98, 124, 66),
-        sky_top=(100, 146, 210),
-        sky_horizon=(196, 212, 230),
-        class_bias={
-            "W1": 3.0,
-            "W2": 2.0,
-            "WT": 2.0,
-            "R2": 2.0,
-            "D10": 1.5,
-            "M1": 1.5,
-            "R7": 0.1,
-            "R8": 0.2,
-            "D3": 0.3,
-            "S": 0.3,
-        },
-        # a tractor or a logging truck ahead, a village, a school zone, a flagger
-        knot_m=(80.0, 300.0),
-        slowdowns_per_km=2.0,
-        slowdown_kmh=(15.0, 35.0),
-        slowdown_s=(15.0, 45.0),
-        slowdown_stop_probability=0.2,
-        stop_s=(2.0, 5.0),
-    ),
-    # Divided highway: two 3.6 m lanes each way, 3 m right shoulder, grass median.
-    "highway": Environment(
-        name="highway",
-        strips=(
-            Strip(-14.4, -3.0, _ASPHALT),
-            Strip(3.0, 14.4, _ASPHALT),
-            Strip(-3.0, 3.0, (92, 116, 60)),
-        ),
-        markings=(
-            Marking(-4.2, 0.15, _YELLOW),
-            Marking(-7.8, 0.15, _WHITE, dashed=True),
-            Marking(-11.4, 0.15, _WHITE),
-            Marking(4.2, 0.15, _YELLOW),
-            Marking(7.8, 0.15, _WHITE, dashed=True),
-            Marking(11.4, 0.15, _WHITE),
-        ),
-        car_d=(-9.6, -6.0, -9.4),
-        right_edge=-14.4,
-        left_edge=-3.0,  # the median: left-side signs stand in it and face our carriageway
-        speed_kmh=(60.0, 90.0),
-        turn_speed_kmh=80.0,
-        stop_probability=0.0,
-        posts_per_km=16.0,
-        assembly_probability=0.45,
-        sign_offset_m=(2.0, 6.0),  # MUTCD 2A.19: 30 ft clear zone on freeways, or behind rail
-        mount_height_m=(1.5, 2.2),
-        left_facing_probability=0.85,
-        trees_per_km=40.0,
-        poles_every_m=0.0,
-        buildings=False,
-        billboards_per_km=1.2,
-        business_signs_per_km=0.0,
-        parked_cars_per_km=0.0,
-        ground=(90, 114, 64),
-        verge=(104, 126, 70),
-        sky_top=(96, 140, 206),
-        sky_horizon=(192, 208, 228),
-        class_bias={
-            "D": 2.5,
-            "E": 3.0,
-            "M": 2.0,
-            "R2": 1.5,
-            "D3": 0.02,
-            "R1": 0.02,
-            "R7": 0.02,
-            "R8": 0.1,
-            "S": 0.05,
-            "W11": 0.1,
-        },
-        # queues, work zones and signals where the highway crosses a town: stop-and-go
-        knot_m=(150.0, 500.0),
-        slowdowns_per_km=1.5,
-        slowdown_kmh=(5.0, 35.0),
-        slowdown_s=(10.0, 35.0),
-        slowdown_stop_probability=0.5,
-        stop_s=(4.0, 15.0),
-    ),
-}
+
+@lru_cache(maxsize=1)
+def environments() -> dict[str, Environment]:
+    """The three environments, read on first use from ``synth/data/environments.json`` (each
+    with a note naming its sources: AASHTO cross-sections, MUTCD 2A.18 / 2A.19 placements)."""
+    text = files("signhunter.synth").joinpath("data/environments.json").read_text("utf-8")
+    return {e["name"]: _environment(e) for e in json.loads(text)["environments"]}
 
 
 def get_environment(name: str) -> Environment:
     try:
-        return ENVIRONMENTS[name]
+        return environments()[name]
     except KeyError:
-        raise unknown_name("environment", name, ENVIRONMENTS) from None
+        raise unknown_name("environment", name, environments()) from None
 
 
 @dataclass(frozen=True)

@@ -149,3 +149,21 @@ def test_the_package_data_holds_every_field_a_class_needs():
         assert row["shape"] in cat.SHAPES and row["scheme"] in doc["schemes"], row["code"]
         assert isinstance(row.get("post", "rural"), (str, float)), row["code"]
     assert len(doc["classes"]) == len(cat.catalogue())
+
+
+def test_the_road_environments_load_from_package_data():
+    """synth/data/environments.json: the three environments, every field of Environment, a
+    note naming the sources of each."""
+    import dataclasses
+    from importlib.resources import files
+
+    from signhunter.synth.config import ENVIRONMENTS
+    from signhunter.synth.roads import Environment, environments
+
+    doc = json.loads(files("signhunter.synth").joinpath("data/environments.json").read_text())
+    fields = {f.name for f in dataclasses.fields(Environment)}
+    for env in doc["environments"]:
+        assert set(env) - {"note"} == fields and env["note"], env["name"]
+    envs = environments()
+    assert tuple(envs) == ENVIRONMENTS
+    assert all(e.right_edge < e.left_edge and e.strips and e.car_d for e in envs.values())
