@@ -25,6 +25,7 @@ COMMANDS = [
     ],
     [sys.executable, "-m", "benchmarks.bench_classifier", "--threads", "1"],
     [sys.executable, "benchmarks/bench_track.py"],
+    [sys.executable, "-m", "benchmarks.detect_memory", "--frames", "10", "40"],
     [sys.executable, "-m", "benchmarks.end_to_end", "--world", "data/test"],
 ]
 
