@@ -105,3 +105,10 @@ def test_a_disk_that_fills_during_synth_is_one_line_and_leaves_no_partial(tmp_pa
     code, text = _cli(["synth", str(out), "--segments", "1", "--frames", "2", "--seed", "1"])
     assert code == 1 and "no space left on the device" in text and "Traceback" not in text
     assert not list(out.glob(".*.partial"))  # the partial segment is gone
+
+
+def test_evaluate_into_a_file_given_as_its_folder_is_one_line(tmp_path, signs):
+    target = tmp_path / "metrics"
+    target.write_text("a file, not a folder")
+    code, out = _cli(["evaluate", str(signs), "--truth", str(tmp_path), "-o", str(target)])
+    assert code == 1 and "is not a folder" in out and "Traceback" not in out
