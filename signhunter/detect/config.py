@@ -80,6 +80,9 @@ class DetectorConfig:
     def num_anchors(self) -> int:
         return self.scales_per_octave * len(self.aspect_ratios)
 
+    def __post_init__(self) -> None:  # checked on construction, as every stage's config
+        self.validate()
+
     def validate(self) -> DetectorConfig:
         if self.loss not in LOSSES:
             raise unknown_name("classification loss", self.loss, LOSSES)
@@ -175,6 +178,9 @@ class TrainConfig:
     block_frames: int = 50
     init: str | None = None  # a model folder whose weights the run starts from
 
+    def __post_init__(self) -> None:  # checked on construction, as every stage's config
+        self.validate()
+
     def validate(self) -> TrainConfig:
         if self.steps < 1 or self.batch_size < 1:
             raise ConfigError("steps and batch_size must be >= 1")
@@ -214,6 +220,9 @@ class DetectConfig:
     threads: int | None = None
     # photographs without a camera pose: boxes, labels and scores; offsets and positions null
     boxes_only: bool = False
+
+    def __post_init__(self) -> None:  # checked on construction, as every stage's config
+        self.validate()
 
     def validate(self) -> DetectConfig:
         from signhunter.geo import get_transform
@@ -255,6 +264,9 @@ class ClassifierConfig:
     def feature_px(self) -> int:
         """Side of the last feature map: crop_px halved at each of the len(widths) - 1 pools."""
         return self.crop_px // 2 ** (len(self.widths) - 1)
+
+    def __post_init__(self) -> None:  # checked on construction, as every stage's config
+        self.validate()
 
     def validate(self) -> ClassifierConfig:
         if not 8 <= self.crop_px <= 256:
@@ -324,6 +336,9 @@ class ClassifierTrainConfig:
     seed: int = 0
     block_frames: int = 50  # box-only sets are split in blocks, as the detector's (TrainConfig)
     threads: int | None = 1
+
+    def __post_init__(self) -> None:  # checked on construction, as every stage's config
+        self.validate()
 
     def validate(self) -> ClassifierTrainConfig:
         if self.epochs < 1 or self.batch_size < 1:
