@@ -178,13 +178,18 @@ def unboxed_regions(
     min_score: float,
     max_iou: float = 0.3,
 ) -> pd.DataFrame:
-    """Annotation rows with ``ignore`` set for every detection of a box-only frame that scores
-    at least ``min_score`` and overlaps no annotated box (IoU < ``max_iou``): a sign the set does
+    """Annotation rows with ``ignore`` set for every detection of a box-only frame whose "a
+    sign is here" score (:func:`~signhunter.detect.stage.sign_here_score`) is at least
+    ``min_score`` and that overlaps no annotated box (IoU < ``max_iou``): a sign the set does
     not box (GTSDB boxes 43 classes), which training must not teach as background."""
     from signhunter.boxes import box_iou
+    from signhunter.detect.stage import sign_here_score
 
     boxed = box_only_segments(frames)
-    d = detections[detections["segment"].isin(boxed) & (detections["score"] >= min_score)]
+    # "a sign is here" (det x sign of a two-stage table), not the class score: a sign the set
+    # does not box is one of no class the classifier knows, so its class probability is low
+    here = sign_here_score(detections)
+    d = detections[detections["segment"].isin(boxed) & (here >= min_score)]
     truth = {k: g for k, g in annotations.groupby(["segment", "image"], sort=False)}
     cols = ["x1", "y1", "x2", "y2"]
     rows = []
