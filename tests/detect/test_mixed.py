@@ -189,3 +189,9 @@ def test_unboxed_regions_are_confident_detections_that_overlap_no_box():
     # the first lies on the annotated box, the third scores under the cut
     assert ign[["image", "x1"]].values.tolist() == [["0.jpg", 50.0], ["1.jpg", 60.0]]
     assert ign["ignore"].all()
+    # a two-stage table: a sign of no known class has a low class score, so the cut is on
+    # det_score x sign_score ("a sign is here"), not on score (x the class probability)
+    two = dets.assign(det_score=[0.9, 0.9, 0.9, 0.6], sign_score=[1.0, 0.9, 0.5, 0.9])
+    two["score"] = two["det_score"] * two["sign_score"] * 0.1
+    ign = unboxed_regions(two, ann, frames, 0.5)
+    assert ign[["image", "x1"]].values.tolist() == [["0.jpg", 50.0], ["1.jpg", 60.0]]
