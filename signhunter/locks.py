@@ -35,10 +35,12 @@ def _alive(pid: int) -> bool:
 
 
 def _holder(path: Path) -> dict | None:
+    """The lock's ``{"pid": int, "host": str}``, or None for a lock that says nothing usable
+    (unreadable, not ours, a half-written file): such a lock is stale."""
     try:
         doc = json.loads(path.read_text())
-        return doc if isinstance(doc, dict) else None
-    except (OSError, ValueError):
+        return {"pid": int(doc["pid"]), "host": str(doc["host"])}
+    except (OSError, ValueError, TypeError, KeyError):
         return None
 
 
@@ -52,11 +54,7 @@ def output_lock(output: str | Path):
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
             held = _holder(path)
-            stale = (
-                held is None
-                or held.get("host") == me["host"]
-                and not _alive(int(held.get("pid", -1)))
-            )
+            stale = held is None or (held["host"] == me["host"] and not _alive(held["pid"]))
             if stale:  # a writer that died without removing it
                 path.unlink(missing_ok=True)
                 continue

@@ -21,12 +21,12 @@ def inherited(upstream: dict | None) -> dict:
 
 
 def detect_metadata(
-    roots: dict, model_dir, model_path, model_sha256: str, config, result, skipped=None
+    roots: dict, model_dir, model_path, model_sha256: str, config, result, skipped
 ) -> dict:
     """``roots``: segment -> folder; ``model_dir`` as given (None: the shipped default);
     ``config``: the :class:`~signhunter.detect.config.DetectConfig`; ``result``: the
     :class:`~signhunter.detect.stage.DetectResult`; ``skipped``: every skipped image as
-    ``(path, reason)`` (default: the result's; see :func:`skipped_images`)."""
+    ``(path, reason)`` (:func:`skipped_images`)."""
     return {
         "stage": "detect",
         "segments": {name: str(Path(root).resolve()) for name, root in roots.items()},
@@ -36,7 +36,7 @@ def detect_metadata(
         "offsets": result.offsets,
         "score_threshold": config.score_threshold,
         "boxes_only": config.boxes_only,
-        "skipped_images": [p for p, _ in (result.skipped if skipped is None else skipped)],
+        "skipped_images": [p for p, _ in skipped],
     }
 
 

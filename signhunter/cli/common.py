@@ -28,6 +28,11 @@ def stderr_console() -> Console:
     return Console(stderr=True, highlight=False, soft_wrap=True)
 
 
+def print_error(message) -> None:
+    """The one red line of every expected failure, on stderr."""
+    stderr_console().print(f"[bold red]error:[/] {message}", soft_wrap=True, markup=True)
+
+
 def handle_errors(fn: Callable) -> Callable:
     """Turn an expected failure into one red line on stderr and its exit code; no traceback."""
 
@@ -36,7 +41,7 @@ def handle_errors(fn: Callable) -> Callable:
         try:
             return fn(*args, **kwargs)
         except SignhunterError as err:
-            stderr_console().print(f"[bold red]error:[/] {err}", soft_wrap=True, markup=True)
+            print_error(err)
             raise typer.Exit(err.exit_code) from None
         except KeyboardInterrupt:
             stderr_console().print("[bold red]interrupted[/]")

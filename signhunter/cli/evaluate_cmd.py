@@ -56,7 +56,7 @@ def evaluate_command(
     from signhunter.errors import InputError, output_error
     from signhunter.evaluate.metrics import metrics_json
     from signhunter.evaluate.stage import evaluate
-    from signhunter.tables import atomic_write_text, check_output, read_table, write_table
+    from signhunter.tables import atomic_write_text, read_table, write_table
 
     config = EvaluateConfig(radius_m=radius, match_class=match_class)  # bad radius: fail first
     if output is not None and output.exists() and not output.is_dir():
@@ -68,7 +68,6 @@ def evaluate_command(
     metrics, matches = evaluate(pred, annotations, config, truth_segments, source=source)
     metrics["truth"] = str(truth)
     if output is not None:
-        check_output(output, folder=True)
         try:
             output.mkdir(parents=True, exist_ok=True)
         except OSError as err:

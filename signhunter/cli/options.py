@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import typer
 
-from signhunter.cli.common import stderr_console
+from signhunter.cli.common import print_error
 from signhunter.errors import unknown_name
 
 
@@ -30,10 +30,8 @@ def choice_option(
         help = f"{help}: {', '.join(names[:-1])} or {names[-1]}."
 
     def check(value: str) -> str:
-        if value not in names:  # the one red line of every expected error, exit 2
-            err = unknown_name(kind, value, names)
-            stderr_console().print(f"[bold red]error:[/] {err}", soft_wrap=True)
-            raise typer.Exit(err.exit_code)
+        if value not in names:
+            _fail(unknown_name(kind, value, names))
         return value
 
     return typer.Option(default, *flags, callback=check, autocompletion=lambda: names, help=help)
@@ -71,9 +69,9 @@ def sign_filter_option(default: str, *flags: str, help: str):
     )
 
 
-def _fail(message: str) -> None:
-    """One red line and exit 2, as every refused option."""
-    stderr_console().print(f"[bold red]error:[/] {message}", soft_wrap=True)
+def _fail(message) -> None:
+    """One red line and exit 2 (a ConfigError's code), as every refused option."""
+    print_error(message)
     raise typer.Exit(2)
 
 

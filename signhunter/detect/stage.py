@@ -47,9 +47,8 @@ from signhunter.detect.config import DetectConfig
 from signhunter.errors import InputError, WorkStopped
 
 MANIFEST = "manifest.json"
-PARTS_VERSION = (
-    3  # the part files (2: sign_score, offsets from the range model; 3: file signatures)
-)
+# the part files' format (2: sign_score, offsets from the range model; 3: file signatures)
+PARTS_VERSION = 3
 _PART_COLUMNS = [c for c in tables.DETECTIONS.names if c not in ("detection_id", "lat", "lon")]
 CLASSIFIER_COLUMNS = ["det_score", "class_score", "sign_score"]  # extra columns, two-stage
 

@@ -298,9 +298,19 @@ def _prepare(frames, annotations, roots, cfg, tc, on_step, negatives, sources, r
         skipped += skipped_t
     cfg = dataclasses.replace(cfg, box_head=tc.refine_boxes).validate()
     return _TrainingData(
-        classes, cfg, train_set, test_set, test_neg, n_real, n_rendered, n_negatives,
-        train_segs, test_segs, skipped, dropped,
-    )  # fmt: skip
+        classes=classes,
+        cfg=cfg,
+        train_set=train_set,
+        test_set=test_set,
+        test_negatives=test_neg,
+        n_real=n_real,
+        n_rendered=n_rendered,
+        n_negatives=n_negatives,
+        train_segments=train_segs,
+        test_segments=test_segs,
+        skipped=skipped,
+        dropped=dropped,
+    )
 
 
 def _fit(data: _TrainingData, tc, on_step):

@@ -39,8 +39,7 @@ def export_signs(signs: pd.DataFrame, path: str | Path) -> str:
     missing = [c for c in ("lat", "lon") if c not in signs.columns]
     if missing:
         raise InputError(f"cannot export without column(s) {', '.join(missing)}", path)
-    if not (path.parent if str(path.parent) else Path(".")).is_dir():
-        raise InputError("folder does not exist", path.parent)
+    check_output(path)  # a folder given as the file, a missing or unwritable folder
     if fmt == "GeoJSON":
         from signhunter.export.geojson import geojson_text
 
@@ -52,7 +51,6 @@ def export_signs(signs: pd.DataFrame, path: str | Path) -> str:
     else:
         from signhunter.export.ogr import write_ogr
 
-        check_output(path)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
         os.close(fd)
         os.unlink(tmp)  # GDAL creates the file itself (an empty one is not a GeoPackage)
