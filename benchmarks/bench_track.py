@@ -67,8 +67,8 @@ def main(argv=None):
     noise = default_noise()
     report = {"noise": "default", "world": "synth" if a.train else "toy"}
     if a.model is not None and not a.save:
-        net, doc = load_similarity(a.model)
-        report["percentiles"] = doc["extra"].get("percentiles")
+        net, header = load_similarity(a.model)
+        report["percentiles"] = header.provenance.get("percentiles")
     else:
         if a.train:
             ann, load = survey_data(a.train)
@@ -88,7 +88,7 @@ def main(argv=None):
             save_similarity(
                 a.model,
                 net,
-                extra={
+                provenance={
                     "command": "python benchmarks/bench_track.py " + " ".join(sys.argv[1:]),
                     "percentiles": report["percentiles"],
                     "counts": res.counts,

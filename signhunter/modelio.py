@@ -1,127 +1,224 @@
-"""Model folders: a safetensors state dict beside a JSON file of the configuration.
+"""The one model-file format of signhunter: a JSON header, and safetensors for any tensors.
 
-Shared by every model of signhunter (detector, similarity network). A folder holds
-``model.safetensors`` (tensors only: safetensors cannot carry code, so loading a folder a user
-hands over can never run anything; nothing is ever unpickled) and ``config.json``::
+Every model (the detector, its crop classifier, the size prior of the offsets, the similarity
+network, the sign-confidence model) is written as one JSON document whose header is the same::
 
-    {"kind": "similarity", "format_version": 1, "config": {...}, "extra": {...}}
+    {"format": "signhunter-model", "format_version": 2, "kind": "detector",
+     "signhunter_version": "0.1.0", "provenance": {...the exact command, the figures...},
+     "config": {...}}           # the kind's own body: "config" and/or "model"
 
-Every problem with a folder (missing, incomplete, corrupt, another kind, another format version)
-raises :class:`~signhunter.errors.ModelError` with one line naming the path.
+and, for a network, a safetensors file of its tensors beside it. Safetensors cannot carry code
+and JSON is parsed, never evaluated, so loading a folder a user hands over can never run anything;
+nothing is ever unpickled. :func:`load_weights` is the one check that weights fit a network.
+
+Headers of the first format (one ``format`` name per model, e.g. ``signhunter-gps-retinanet``;
+the similarity network's ``kind`` with ``extra``) are still read, so model folders made by an
+earlier signhunter keep working; they are written only in this format. Every problem (missing,
+not JSON, another kind, another version, weights that do not fit) is a :class:`ModelError` of
+one line naming the file.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from signhunter import __version__
-from signhunter.errors import ModelError
+from signhunter.errors import ConfigError, ModelError, unknown_name
 from signhunter.tables import atomic_write, atomic_write_text
 
-WEIGHTS_FILE = "model.safetensors"
-CONFIG_FILE = "config.json"
+FORMAT = "signhunter-model"
+FORMAT_VERSION = 2
+KINDS = ("detector", "classifier", "range", "similarity", "confidence")
+_HEADER_KEYS = ("format", "format_version", "kind", "signhunter_version", "provenance")
+# version 1: one format name per model (the similarity network named its kind instead)
+_V1_FORMATS = {
+    "signhunter-gps-retinanet": "detector",
+    "signhunter-crop-classifier": "classifier",
+    "signhunter-range-model": "range",
+    "signhunter-sign-confidence": "confidence",
+}
+_V1_EXTRA_KEYS = ("signhunter", "extra")  # range.json's version key; the similarity's provenance
+_PICKLES = (".pt", ".pth", ".pkl", ".pickle", ".ckpt", ".bin")
 
 
-def save_model(
-    directory: str | Path,
-    state_dict: dict,
-    config: dict,
-    kind: str,
-    version: int,
-    extra: dict | None = None,
-) -> Path:
-    """Write ``state_dict`` (name -> tensor) and ``config`` into ``directory`` (created if needed).
+@dataclass(frozen=True)
+class ModelHeader:
+    """A model file's header and its kind's ``body`` (``config`` and/or ``model``)."""
 
-    Each file is written atomically; the weights first, so a folder whose config.json is there
-    has its weights. ``extra``: free JSON (training command, metrics) kept beside the config.
-    """
-    from safetensors.torch import save as st_save
+    kind: str
+    body: dict
+    provenance: dict = field(default_factory=dict)
+    signhunter_version: str = ""
+    source: str = ""
 
-    directory = Path(directory)
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise ModelError(f"cannot create the model folder ({err.strerror})", directory) from None
-    tensors = {k: v.detach().cpu().contiguous() for k, v in state_dict.items()}
-    blob = st_save(tensors, metadata={"kind": kind, "format_version": str(version)})
-    atomic_write(directory / WEIGHTS_FILE, lambda f: f.write(blob))
-    doc = {"kind": kind, "format_version": version, "config": config, "extra": extra or {}}
-    atomic_write_text(directory / CONFIG_FILE, json.dumps(doc, indent=2, sort_keys=True) + "\n")
-    return directory
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise unknown_name("model kind", self.kind, KINDS)
+        if not isinstance(self.body, dict):
+            raise TypeError(f"a model body must be a dict, got {type(self.body).__name__}")
+
+    def section(self, key: str) -> dict:
+        """``body[key]`` as a dict; a one-line ModelError naming the file when it is not one."""
+        value = self.body.get(key)
+        if not isinstance(value, dict):
+            raise ModelError(f"the {self.kind} model has no {key!r} object", self.source)
+        return value
 
 
-def read_config(directory: str | Path, expected_kind: str, version: int) -> dict:
-    """The checked ``config.json`` of a model folder (kind, format_version, config, extra)."""
-    directory = Path(directory)
-    if not directory.is_dir():
-        raise ModelError(f"not a model folder (expected a folder with {CONFIG_FILE})", directory)
-    path = directory / CONFIG_FILE
+def header_doc(kind: str, body: dict, provenance: dict | None = None) -> dict:
+    """The JSON document of a model: the header, then ``body``'s keys."""
+    if kind not in KINDS:
+        raise unknown_name("model kind", kind, KINDS)
+    clash = sorted(set(body) & set(_HEADER_KEYS))
+    if clash:
+        raise ValueError(f"a model body may not use the header's keys ({', '.join(clash)})")
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "kind": kind,
+        "signhunter_version": __version__,
+        "provenance": provenance or {},
+        **body,
+    }
+
+
+def parse_header(doc, kind: str, source) -> ModelHeader:
+    """The checked header of a parsed document: of this format (or the first) and ``kind``."""
+    source = str(source)
+    if not isinstance(doc, dict):
+        raise ModelError(f"not a signhunter {kind} model (expected a JSON object)", source)
+    fmt, version = doc.get("format"), doc.get("format_version")
+    if fmt == FORMAT:
+        found = doc.get("kind")
+        if version != FORMAT_VERSION:
+            raise ModelError(
+                f"model format version {version!r}; this signhunter ({__version__}) reads "
+                f"version {FORMAT_VERSION} (and the first format)",
+                source,
+            )
+    elif fmt in _V1_FORMATS or (fmt is None and doc.get("kind") == "similarity"):
+        found = _V1_FORMATS.get(fmt, "similarity")
+        if version != 1:
+            raise ModelError(
+                f"model format version {version!r} of {fmt or found!r}; this signhunter "
+                f"({__version__}) reads version {FORMAT_VERSION} (and 1 of the first format)",
+                source,
+            )
+    else:
+        raise ModelError(f"not a signhunter {kind} model (format is not {FORMAT!r})", source)
+    if found != kind:
+        raise ModelError(f"holds a {found!r} model, expected a {kind!r} model", source)
+    provenance = doc.get("provenance", doc.get("extra")) or {}
+    if not isinstance(provenance, dict):
+        raise ModelError("the model's provenance is not a JSON object", source)
+    body = {k: v for k, v in doc.items() if k not in _HEADER_KEYS + _V1_EXTRA_KEYS}
+    written_by = doc.get("signhunter_version", doc.get("signhunter", ""))
+    return ModelHeader(found, body, provenance, str(written_by or ""), source)
+
+
+def read_header(path: str | Path, kind: str) -> ModelHeader:
+    """The checked header of the model file ``path``."""
+    path = Path(path)
     if not path.is_file():
-        raise ModelError(f"missing {CONFIG_FILE}: not a signhunter model folder", directory)
+        raise ModelError(f"missing {path.name}", path.parent)
     try:
         doc = json.loads(path.read_text())
     except (OSError, ValueError, UnicodeDecodeError) as err:
-        raise ModelError(f"unreadable JSON ({str(err).splitlines()[0]})", path) from None
-    if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict):
-        raise ModelError("not a signhunter model config (no 'config' object)", path)
-    kind = doc.get("kind")
-    if kind != expected_kind:  # a detector's folder names its format, not a kind
-        found = kind if kind is not None else doc.get("format")
-        what = f"a {found!r} model" if found else "a model of no known kind"
-        raise ModelError(f"holds {what}, expected a {expected_kind!r} model", directory)
-    found = doc.get("format_version")
-    if found != version:
-        raise ModelError(
-            f"model format version {found!r}, this signhunter reads version {version}", directory
-        )
-    doc.setdefault("extra", {})
-    return doc
+        raise ModelError(f"not valid JSON ({str(err).splitlines()[0]})", path) from None
+    return parse_header(doc, kind, path)
 
 
-def load_state(directory: str | Path, expected_kind: str, version: int) -> tuple[dict, dict]:
-    """``(state_dict, config_document)`` of a model folder, checked; tensors on the CPU."""
+def read_config(path: str | Path, kind: str, config_cls):
+    """``(config, header)`` of a network's model file: the header checked and its ``config``
+    built as ``config_cls`` (``from_dict``) with a class list."""
+    header = read_header(path, kind)
+    try:
+        config = config_cls.from_dict(header.section("config"))
+    except (ConfigError, TypeError, ValueError) as err:
+        raise ModelError(f"{kind} configuration of another version: {err}", header.source) from None
+    if not getattr(config, "classes", None):
+        raise ModelError(f"the {kind} configuration has no class list", header.source)
+    return config, header
+
+
+def write_header(path: str | Path, kind: str, body: dict, provenance: dict | None = None) -> Path:
+    """Write a model's JSON document atomically (its folder is created if needed)."""
+    path = Path(path)
+    doc = header_doc(kind, body, provenance)
+    _make_folder(path.parent)
+    atomic_write_text(path, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    return path
+
+
+def write_weights(path: str | Path, state: dict, kind: str) -> Path:
+    """``state`` (name -> tensor) as safetensors, atomically; written before the header, so a
+    model whose header is there has its weights."""
+    from safetensors.torch import save
+
+    path = Path(path)
+    _make_folder(path.parent)
+    tensors = {k: v.detach().cpu().contiguous() for k, v in state.items()}
+    blob = save(tensors, metadata={"format": FORMAT, "kind": kind})
+    atomic_write(path, lambda f: f.write(blob))
+    return path
+
+
+def load_weights(module, path: str | Path, what: str = "weights"):
+    """Load the safetensors file ``path`` into ``module`` (in place; returned), after checking
+    that its tensors are exactly the module's: the same names and shapes. Floating tensors
+    stored at another precision (a float16 shipped file) are cast on loading."""
     from safetensors import SafetensorError
-    from safetensors.torch import load as st_load
+    from safetensors.torch import load_file
 
-    doc = read_config(directory, expected_kind, version)
-    path = Path(directory) / WEIGHTS_FILE
+    path = Path(path)
     if not path.is_file():
-        raise ModelError(f"missing {WEIGHTS_FILE}", directory)
+        if path.suffix in _PICKLES:
+            raise ModelError(pickle_message(), path)
+        raise ModelError(f"missing {path.name}", path.parent)
     try:
-        state = st_load(path.read_bytes())
+        state = load_file(str(path), device="cpu")
     except (SafetensorError, OSError, ValueError) as err:
-        raise ModelError(f"corrupt weights ({str(err).splitlines()[0]})", path) from None
-    return state, doc
-
-
-def load_into(module, state: dict, directory: str | Path) -> None:
-    """``module.load_state_dict(state)`` with a mismatch reported as a ModelError."""
-    try:
-        module.load_state_dict(state, strict=True)
-    except RuntimeError as err:
-        first = str(err).splitlines()[0]
-        raise ModelError(
-            f"weights do not fit the configured network ({first})", directory
-        ) from None
-
-
-def check_format(doc, fmt: str, version: int, source, kind: str, label: str) -> dict:
-    """``doc`` (a parsed JSON document) when it is a dict of ``format`` ``fmt`` at
-    ``format_version`` ``version``; else a one-line ModelError naming ``source``.
-
-    Shared by the JSON files that carry a ``format`` key (the detector's and the classifier's
-    configs, ``range.json``, the sign-confidence model). ``kind`` names the file's model in the
-    format error ("not a signhunter detector"), ``label`` in the version error ("model format
-    version 2").
-    """
-    if not isinstance(doc, dict) or doc.get("format") != fmt:
-        raise ModelError(f"not a signhunter {kind} (format is not {fmt!r})", source)
-    found = doc.get("format_version")
-    if found != version:
-        raise ModelError(
-            f"{label} format version {found!r}; this signhunter ({__version__}) reads "
-            f"version {version}",
-            source,
+        raise ModelError(f"not a safetensors file ({str(err).splitlines()[0]})", path) from None
+    own = module.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    bad = [k for k in own if k in state and tuple(state[k].shape) != tuple(own[k].shape)]
+    if missing or unexpected or bad:
+        first = (
+            f"missing {missing[0]}"
+            if missing
+            else f"unexpected {unexpected[0]}"
+            if unexpected
+            else f"shape of {bad[0]}"
         )
-    return doc
+        raise ModelError(
+            f"{what} do not fit the configured network ({len(missing)} missing, "
+            f"{len(unexpected)} unexpected, {len(bad)} of another shape; first: {first})",
+            path,
+        )
+    module.load_state_dict(state, strict=True)
+    return module
+
+
+def refuse_pickles(folder: Path, weights_name: str) -> None:
+    """A ModelError when a model folder has no ``weights_name`` but holds a pickle instead."""
+    pickles = sorted(p.name for p in folder.iterdir() if p.suffix in _PICKLES)
+    if pickles and not (folder / weights_name).is_file():
+        raise ModelError(f"{pickles[0]}: {pickle_message()}", folder)
+
+
+def pickle_message() -> str:
+    return "a pickle file; signhunter loads only safetensors weights, never pickles"
+
+
+def is_pickle_name(path: Path) -> bool:
+    return Path(path).suffix in _PICKLES
+
+
+def _make_folder(folder: Path) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ModelError(f"cannot create the model folder ({err.strerror})", folder) from None

@@ -137,7 +137,7 @@ def register_train(train_app: typer.Typer) -> None:
             "history": result.history,
             "seed": seed,
         }
-        save_similarity(out, result.net, extra=extra)
+        save_similarity(out, result.net, provenance=extra)
         noise.save(Path(out) / "noise.json")
         console.print(f"pairs: {json.dumps(result.counts)}")
         table = "  ".join(f"{k}%: {v:.4f}" for k, v in result.percentiles.items())

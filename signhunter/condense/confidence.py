@@ -29,10 +29,9 @@ import pandas as pd
 
 from signhunter.errors import ConfigError, ModelError
 from signhunter.geo import haversine_m
-from signhunter.modelio import check_format
+from signhunter.modelio import header_doc, parse_header
 
-FORMAT = "signhunter-sign-confidence"
-FORMAT_VERSION = 1
+KIND = "confidence"  # its header's kind (signhunter.modelio)
 NEAREST_CAP_M = 100.0  # a sign with no other within this is "alone"; log-distance capped
 
 # name -> what it measures (the order is the shipped model's)
@@ -172,22 +171,15 @@ class ConfidenceModel:
     def to_dict(self) -> dict:
         doc = asdict(self)
         provenance = doc.pop("provenance")
-        return {
-            "format": FORMAT,
-            "format_version": FORMAT_VERSION,
-            "model": {k: list(v) if isinstance(v, tuple) else v for k, v in doc.items()},
-            "provenance": provenance,
-        }
+        body = {"model": {k: list(v) if isinstance(v, tuple) else v for k, v in doc.items()}}
+        return header_doc(KIND, body, provenance)
 
     @classmethod
     def from_dict(cls, doc: dict, source: str | Path = "<confidence model>") -> ConfidenceModel:
         """Build from :meth:`to_dict`'s document; a one-line :class:`ModelError` naming
         ``source`` for anything else."""
-        kind = "sign-confidence model"
-        check_format(doc, FORMAT, FORMAT_VERSION, source, kind, kind)
-        body = doc.get("model")
-        if not isinstance(body, dict):
-            raise ModelError("no 'model' object", source)
+        header = parse_header(doc, KIND, source)
+        body = header.section("model")
         try:
             return cls(
                 features=tuple(body["features"]),
@@ -196,7 +188,7 @@ class ConfidenceModel:
                 weights=tuple(float(v) for v in body["weights"]),
                 bias=float(body["bias"]),
                 threshold=float(body.get("threshold", 0.5)),
-                provenance=dict(doc.get("provenance") or {}),
+                provenance=dict(header.provenance),
             )
         except KeyError as err:
             raise ModelError(f"the model lacks {err.args[0]!r}", source) from None

@@ -6,10 +6,12 @@ says *which* sign. Input contract of :func:`crops_from_image`: an image as an (H
 array or a (3, H, W) float tensor in [0, 1] and boxes (N, 4) ``x1, y1, x2, y2`` as 0-based pixel
 edges of that image (the detections table's convention).
 
-Weights: ``classifier.safetensors`` (tensors only; nothing is ever unpickled) and
-``classifier.json`` (format, version, :class:`ClassifierConfig` with the class list, provenance:
-the exact training command and the held-out figures), written into the detector's model folder.
-Every problem with them raises :class:`ModelError` with one line naming the file.
+Weights: ``classifier.safetensors`` and ``classifier.json`` (kind ``classifier`` in signhunter's
+one model format, :mod:`signhunter.modelio`: the :class:`ClassifierConfig` with the class list,
+the provenance: the exact training command and the held-out figures), written into the
+detector's model folder; :func:`~signhunter.detect.weights.load_model` composes them with the
+detector (:class:`~signhunter.detect.sign_detector.SignDetector`). Every problem with them
+raises :class:`ModelError` with one line naming the file.
 """
 
 from __future__ import annotations
@@ -22,14 +24,13 @@ import torch
 from torch import nn
 
 from signhunter.detect.config import ClassifierConfig
-from signhunter.errors import ConfigError, ModelError
+from signhunter.errors import ConfigError
+from signhunter.modelio import load_weights, read_config, write_header, write_weights
 
 __all__ = [
     "ClassifierConfig",
     "ClassifierInfo",
     "CropClassifier",
-    "attached_classifier",
-    "attach_classifier",
     "BACKGROUND",
     "background_index",
     "classify",
@@ -41,11 +42,9 @@ __all__ = [
     "save_classifier",
 ]
 
-FORMAT = "signhunter-crop-classifier"
-FORMAT_VERSION = 1
+KIND = "classifier"  # its header's kind (signhunter.modelio)
 WEIGHTS_FILE = "classifier.safetensors"
 CONFIG_FILE = "classifier.json"
-_ATTR = "crop_classifier"  # where a detector carries its classifier (not a registered submodule)
 # The class of crops that are no sign (look-alikes, clutter): trained on hard negatives, it lets
 # the classifier veto a detector's false positive (see detect.stage and docs/detector.md).
 BACKGROUND = "not-a-sign"
@@ -213,18 +212,6 @@ def background_index(classes) -> int | None:
     return classes.index(BACKGROUND) if BACKGROUND in classes else None
 
 
-def attach_classifier(detector, classifier: CropClassifier | None) -> None:
-    """Let ``detector`` carry ``classifier`` (stage.detect then labels its boxes with it). Kept
-    outside the module tree on purpose: the detector's state dict (its weights file) and
-    ``parameters()`` stay exactly the detector's."""
-    object.__setattr__(detector, _ATTR, classifier)
-
-
-def attached_classifier(detector) -> CropClassifier | None:
-    """The classifier a detector carries, or None."""
-    return detector.__dict__.get(_ATTR)
-
-
 # --- weights ------------------------------------------------------------------------------
 
 
@@ -246,48 +233,23 @@ def has_classifier(model_dir: str | Path) -> bool:
 
 def save_classifier(model: CropClassifier, out_dir: str | Path, provenance: dict | None = None):
     """Write ``classifier.safetensors`` then ``classifier.json`` into ``out_dir``, atomically."""
-    from signhunter.detect.weights import write_model_files
-
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    return write_model_files(
-        out_dir, state, WEIGHTS_FILE, CONFIG_FILE, FORMAT, FORMAT_VERSION, model.config, provenance
-    )
+    out = Path(out_dir)
+    write_weights(out / WEIGHTS_FILE, model.state_dict(), KIND)
+    write_header(out / CONFIG_FILE, KIND, {"config": model.config.to_dict()}, provenance)
+    return out
 
 
 def read_classifier_info(model_dir: str | Path) -> ClassifierInfo:
     """The checked ``classifier.json`` of a model folder (no tensors loaded)."""
-    from signhunter.detect.weights import read_config_doc
-
-    config, doc = read_config_doc(
-        Path(model_dir), CONFIG_FILE, FORMAT, FORMAT_VERSION, ClassifierConfig, "classifier "
-    )
-    return ClassifierInfo(
-        str(model_dir), config, doc.get("provenance") or {}, doc.get("signhunter_version", "")
-    )
+    config, header = read_config(Path(model_dir) / CONFIG_FILE, KIND, ClassifierConfig)
+    return ClassifierInfo(str(model_dir), config, header.provenance, header.signhunter_version)
 
 
 def load_classifier(model_dir: str | Path, device: str = "cpu"):
     """``(CropClassifier in eval mode, ClassifierInfo)``; ModelError (one line) when a file is
     missing, corrupt, of another version, or does not fit the configuration."""
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
     info = read_classifier_info(model_dir)
-    weights = Path(model_dir) / WEIGHTS_FILE
-    if not weights.is_file():
-        raise ModelError(f"missing {WEIGHTS_FILE}", model_dir)
-    try:
-        state = load_file(str(weights), device="cpu")
-    except (SafetensorError, OSError, ValueError) as err:
-        raise ModelError(f"not a safetensors file ({str(err).splitlines()[0]})", weights) from None
-    model = CropClassifier(info.config)
-    own = model.state_dict()
-    bad = sorted(set(own) ^ set(state)) + [
-        k for k in own if k in state and tuple(own[k].shape) != tuple(state[k].shape)
-    ]
-    if bad:
-        raise ModelError(
-            f"classifier weights do not fit its configuration (first mismatch: {bad[0]})", weights
-        )
-    model.load_state_dict(state)
+    model = load_weights(
+        CropClassifier(info.config), Path(model_dir) / WEIGHTS_FILE, "classifier weights"
+    )
     return model.eval().to(torch.device(device)), info

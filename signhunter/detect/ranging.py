@@ -23,13 +23,13 @@ Input contract: boxes ``(N, 4)`` as ``x1, y1, x2, y2`` pixel edges of images ``w
 wide and ``height`` tall; labels the class strings of the detections table. A box that touches
 the image's top or bottom edge has a cut height and keeps the network's offset.
 
-The model is a small JSON file (``range.json`` in the detector's folder), read without
-unpickling anything; :func:`read_range_model` names the file in every error.
+The model is a small JSON file (``range.json`` in the detector's folder; kind ``range`` of
+signhunter's one model format, :mod:`signhunter.modelio`), read without unpickling anything;
+:func:`read_range_model` names the file in every error.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -37,15 +37,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from signhunter import __version__
 from signhunter.errors import ConfigError, ModelError
-from signhunter.modelio import check_format
-from signhunter.tables import atomic_write_text
+from signhunter.modelio import read_header, write_header
 
-FORMAT = "signhunter-range-model"
-FORMAT_VERSION = 1
+KIND = "range"  # its header's kind (signhunter.modelio)
 RANGE_FILE = "range.json"
-_ATTR = "range_model"  # where a detector carries its range model (not a module attribute)
 OFFSET_SOURCES = ("auto", "network", "size", "fused")
 EDGE_PX = 2.0  # a box within this many pixels of the top or bottom edge has a cut height
 
@@ -291,15 +287,7 @@ def save_range_model(model: RangeModel, path: str | Path, provenance: dict | Non
     path = Path(path)
     if path.is_dir() or path.suffix != ".json":
         path = path / RANGE_FILE
-    doc = {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "signhunter": __version__,
-        "model": asdict(model),
-        "provenance": provenance or {},
-    }
-    atomic_write_text(path, json.dumps(doc, indent=1, sort_keys=True) + "\n")
-    return path
+    return write_header(path, KIND, {"model": asdict(model)}, provenance)
 
 
 def read_range_model(path: str | Path) -> RangeModel:
@@ -308,15 +296,9 @@ def read_range_model(path: str | Path) -> RangeModel:
     path = Path(path)
     if path.is_dir():
         path = path / RANGE_FILE
+    header = read_header(path, KIND)
     try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise ModelError("missing file", path) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ModelError(f"not a JSON file ({err})", path) from None
-    check_format(doc, FORMAT, FORMAT_VERSION, path, "range model", "range model")
-    try:
-        m = dict(doc["model"])
+        m = dict(header.section("model"))
         cfg_keys = {f for f in RangeConfig.__dataclass_fields__}
         cfg = dict(m.pop("config", {}))
         unknown = sorted(set(cfg) - cfg_keys)
@@ -333,17 +315,6 @@ def read_range_model(path: str | Path) -> RangeModel:
         )
     except (KeyError, TypeError, ValueError, ConfigError) as err:
         raise ModelError(f"malformed range model ({err})", path) from None
-
-
-def attach_range_model(detector, model: RangeModel | None) -> None:
-    """Let ``detector`` carry ``model`` (stage.detect then fuses its offsets with it); outside
-    the module tree, like the crop classifier, so the detector's weights stay its own."""
-    object.__setattr__(detector, _ATTR, model)
-
-
-def attached_range_model(detector) -> RangeModel | None:
-    """The range model a detector carries, or None."""
-    return detector.__dict__.get(_ATTR)
 
 
 def resolve_source(source: str, model: RangeModel | None) -> str:

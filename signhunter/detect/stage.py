@@ -1,10 +1,10 @@
 """The ``detect`` stage: frames in, the ``detections`` table out.
 
 Input contract: ``frames`` is a FRAMES table (one row per image; ``roots[segment] / image`` is the
-file), ``model`` a :class:`~signhunter.detect.model.GPSRetinaNet` whose ``config.classes`` names
-its labels. Images are decoded in DataLoader worker processes; each kept detection gets its box
-in original pixels, its label string, score, predicted camera-frame offset (metres) and, through
-``geo.offset_to_position`` of the frame's camera pose, its ``lat, lon``.
+file), ``model`` a :class:`~signhunter.detect.sign_detector.SignDetector` (or a detector alone)
+whose ``classes`` names its labels. Images are decoded in DataLoader worker processes; each kept
+detection gets its box in original pixels, its label string, score, predicted camera-frame offset
+(metres) and, through ``geo.offset_to_position`` of the frame's camera pose, its ``lat, lon``.
 
 Resuming: with a ``work_dir`` the frames are cut into chunks of ``chunk_frames``; each finished
 chunk is written there as a part file (Parquet, then a small JSON that marks it complete; both
@@ -12,8 +12,8 @@ atomic). A later call with the same frames, model and settings reuses the finish
 detects only the rest; the caller writes the merged table atomically and removes the folder.
 An image that fails to decode is skipped, counted and named; the others are still detected.
 
-Two stages: a class-agnostic detector that carries a crop classifier
-(:func:`signhunter.detect.classifier.attached_classifier`, loaded with its folder by
+Two stages: a class-agnostic detector composed with its crop classifier
+(:class:`~signhunter.detect.sign_detector.SignDetector`, loaded with its folder by
 ``weights.load_model``) gets each frame's boxes cropped from the decoded image and classified in
 one batch. ``det_score`` is the detector's "a sign is here"; ``sign_score`` the classifier's
 agreement that the crop is a sign at all (1 - p(``classifier.BACKGROUND``); 1 for a classifier
@@ -112,6 +112,7 @@ def run_key(frames: pd.DataFrame, model_id: str, config: DetectConfig, classes) 
     h.update(
         json.dumps(
             [config.score_threshold, config.chunk_frames, list(classes), config.offsets]
+            + ([config.runtime] if config.runtime != "torch" else [])  # its numerics differ
         ).encode()
     )
     for row in frames[
@@ -174,40 +175,6 @@ def _save_part(work_dir: Path, chunk: int, df: pd.DataFrame, skipped, files=()) 
     tables.atomic_write(data, lambda f: df.to_parquet(f, index=False))
     doc = {"skipped": [list(s) for s in skipped], "files": file_signature(files)}
     tables.atomic_write_text(done, json.dumps(doc) + "\n")
-
-
-def _relabel(images, outputs, classifier) -> list[dict]:
-    """Each image's boxes cropped and classified in one batch: ``labels`` become the
-    classifier's, ``scores`` det x sign x class probability, the factors kept."""
-    import torch
-
-    from signhunter.detect.classifier import classify_and_refine, crops_from_image, refined_boxes
-
-    relabelled = []
-    for img, out in zip(images, outputs, strict=True):
-        boxes = out["boxes"].detach().cpu().numpy()
-        crops = crops_from_image(img, boxes, classifier.config)
-        idx, prob, sign, rel = classify_and_refine(classifier, crops)
-        det = out["scores"].detach().cpu().float()
-        cls, sgn = torch.from_numpy(prob), torch.from_numpy(sign)
-        if rel is not None:  # the box head's box, inside the frame
-            h, w = img.shape[-2:]
-            new = refined_boxes(boxes, rel, classifier.config.context)
-            new[:, [0, 2]] = new[:, [0, 2]].clip(0, w)
-            new[:, [1, 3]] = new[:, [1, 3]].clip(0, h)
-            out = dict(out, boxes=torch.from_numpy(new.astype(np.float32)))
-        relabelled.append(
-            dict(
-                out,
-                labels=torch.from_numpy(idx),
-                scores=det * sgn * cls,
-                det_scores=det,
-                class_scores=cls,
-                sign_scores=sgn,
-                keep_scores=det * sgn,
-            )
-        )
-    return relabelled
 
 
 def _rows(
@@ -310,8 +277,12 @@ def detect(
     work_dir: Path | None = None,
     model_id: str = "",
     on_chunk: Callable[[int, int, int], None] | None = None,
+    dense=None,
 ) -> DetectResult:
     """Detect signs in every frame; see the module docstring for the contract.
+
+    ``dense``: what runs the dense part (a runtime of :mod:`signhunter.detect.runtime`, the one
+    ``config.runtime`` names); None: the model's own forward.
 
     ``on_chunk(frames_done, frames_total, detections_so_far)`` is called after each chunk (the
     progress bar). Raises nothing for an unreadable image: it is listed in ``skipped``.
@@ -319,12 +290,13 @@ def detect(
     import torch
     from torch.utils.data import DataLoader
 
-    from signhunter.detect.classifier import attached_classifier
+    from signhunter.detect.runtime import run_model
+    from signhunter.detect.sign_detector import as_sign_detector
 
     config = config.validate()
-    classifier = attached_classifier(model)
-    two_stage = classifier is not None
-    range_model = ranging.attached_range_model(model)
+    model = as_sign_detector(model)
+    two_stage = model.two_stage
+    range_model = model.range_model
     source = ranging.resolve_source(config.offsets, range_model)
     config = replace(config, offsets=source)  # the run key names the source actually used
     offsets_of = None
@@ -336,7 +308,7 @@ def detect(
             )
 
     # the label strings come from the classifier of a two-stage model (also in the run key)
-    classes = tuple(classifier.config.classes if two_stage else model.config.classes)
+    classes = model.classes
     frames = frames.reset_index(drop=True)
     n = len(frames)
     chunks = [
@@ -376,12 +348,10 @@ def detect(
         )
         device = torch.device(config.device)
         model.eval().to(device)
-        if two_stage:
-            classifier.eval().to(device)
-        saved_thresh = model.score_thresh
+        saved_thresh = model.detector.score_thresh
         # candidates under the final threshold can neither survive nor suppress a kept box,
-        # so the model's own candidate threshold is set to it (faster, same table)
-        model.score_thresh = config.score_threshold
+        # so the detector's own candidate threshold is set to it (faster, same table)
+        model.detector.score_thresh = config.score_threshold
         current, cur_parts, cur_skipped = None, [], []
         try:
             for batch, c in zip(loader, batch_chunk, strict=False):
@@ -391,9 +361,7 @@ def detect(
                 cur_skipped += [(paths[i], err) for i, img, err in batch if img is None]
                 if good:
                     with torch.inference_mode():
-                        outputs = model([img.to(device) for _, img in good])
-                        if two_stage:
-                            outputs = _relabel([img for _, img in good], outputs, classifier)
+                        outputs = run_model(model, dense, [img.to(device) for _, img in good])
                     rows = frames.iloc[[i for i, _ in good]]
                     cur_parts.append(
                         _rows(
@@ -428,7 +396,7 @@ def detect(
                 + ("; run the same command again to resume" if work_dir is not None else "")
             ) from None
         finally:
-            model.score_thresh = saved_thresh
+            model.detector.score_thresh = saved_thresh
     ordered = [results[c][0] for c in range(len(chunks)) if len(results[c][0])]
     parts = pd.concat(ordered, ignore_index=True) if ordered else pd.DataFrame()
     skipped = [s for c in range(len(chunks)) for s in results[c][1]]

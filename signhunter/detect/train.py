@@ -85,7 +85,7 @@ def _save_checkpoint(ckpt: Path, model, optimizer, step: int, fingerprint: dict,
 def _load_checkpoint(ckpt: Path, model, optimizer, fingerprint: dict) -> tuple[int, dict]:
     from safetensors.torch import load_file
 
-    from signhunter.detect.weights import load_model
+    from signhunter.detect.weights import load_detector
 
     state_path = ckpt / "state.json"
     if not state_path.is_file():
@@ -97,7 +97,7 @@ def _load_checkpoint(ckpt: Path, model, optimizer, fingerprint: dict) -> tuple[i
             "use another --out folder or --no-resume",
             ckpt,
         )
-    saved, _ = load_model(ckpt, with_classifier=False)  # an agnostic checkpoint has none
+    saved, _ = load_detector(ckpt)  # an agnostic checkpoint has none
     model.load_state_dict(saved.state_dict())
     tensors = load_file(str(ckpt / "optimizer.safetensors"))
     st: dict = {}
@@ -275,9 +275,9 @@ def train_detector(
 def _init_from(model, folder: Path) -> None:
     """Start from the weights of the model in ``folder`` (same architecture: every tensor's name
     and shape must fit; the class list may differ only when both are class-agnostic)."""
-    from signhunter.detect.weights import load_model
+    from signhunter.detect.weights import load_detector
 
-    saved, _ = load_model(folder, with_classifier=False)
+    saved, _ = load_detector(folder)
     mine, theirs = model.state_dict(), saved.state_dict()
     bad = [k for k in mine if k not in theirs or theirs[k].shape != mine[k].shape]
     if bad or set(theirs) - set(mine):

@@ -1,38 +1,38 @@
-"""Saving and loading a detector: ``model.safetensors`` plus ``config.json``. Never unpickles.
+"""Saving and loading a detector's model folder, in signhunter's one model format
+(:mod:`signhunter.modelio`: a JSON header per model, safetensors for tensors, never a pickle).
 
-``config.json`` holds the format version, the :class:`DetectorConfig` (with the class list),
-the signhunter version that wrote it, and free provenance (the exact training command, the
-figures it reached). :func:`load_model` checks the folder, the files and the version and raises
-:class:`ModelError` with one line otherwise; tensors come only from safetensors.
-
-A folder whose detector is class-agnostic (``config.AGNOSTIC``) also holds the crop classifier
-that names each box's class (``classifier.safetensors`` + ``classifier.json``,
-:mod:`signhunter.detect.classifier`); :func:`load_model` loads it and the detector carries it
-(``classifier.attached_classifier(model)``, ``info.classifier``). A folder may also hold the size
-prior of the offsets (``range.json``, :mod:`signhunter.detect.ranging`), carried the same way
-(``ranging.attached_range_model(model)``, ``info.range_model``). :func:`model_fingerprint` is
-the one hash of everything in a folder that decides the detections (the run key, the tables'
+A folder holds the detector (``model.safetensors`` + ``config.json``, kind ``detector``: its
+:class:`DetectorConfig` with the class list and the provenance, the exact training command and
+the figures it reached) and, where it has them, the crop classifier that names each box of a
+class-agnostic detector (``classifier.safetensors`` + ``classifier.json``,
+:mod:`signhunter.detect.classifier`) and the size prior of the offsets (``range.json``,
+:mod:`signhunter.detect.ranging`). :func:`load_model` loads them all as one
+:class:`~signhunter.detect.sign_detector.SignDetector`. :func:`model_fingerprint` is the one hash
+of everything in a folder that decides the detections (the run key, the tables'
 ``model_sha256``).
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from signhunter import __version__
 from signhunter.detect.config import AGNOSTIC, DetectorConfig
-from signhunter.errors import ConfigError, ModelError
-from signhunter.modelio import check_format
-from signhunter.tables import atomic_write, atomic_write_text
+from signhunter.errors import ModelError
+from signhunter.modelio import (
+    is_pickle_name,
+    load_weights,
+    pickle_message,
+    read_config,
+    refuse_pickles,
+    write_header,
+    write_weights,
+)
 
-FORMAT = "signhunter-gps-retinanet"
-FORMAT_VERSION = 1
+KIND = "detector"
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "config.json"
-_PICKLES = (".pt", ".pth", ".pkl", ".pickle", ".ckpt", ".bin")
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ def default_model_dir() -> Path:
 def save_model(
     model, out_dir: str | Path, provenance: dict | None = None, half: bool = False
 ) -> Path:
-    """Write ``model`` (a GPSRetinaNet) to ``out_dir``: weights first, then the JSON, atomically.
+    """Write ``model`` (a GPSRetinaNet) to ``out_dir``: weights first, then the header.
 
     ``half`` stores floating tensors as float16 (half the size: the shipped default must stay
     small); they are loaded back into float32 parameters.
@@ -67,34 +67,10 @@ def save_model(
     state = {}
     for k, v in model.state_dict().items():
         v = v.detach().cpu()
-        if half and v.is_floating_point():
-            v = v.to(torch.float16)
-        state[k] = v.contiguous()
-    return write_model_files(
-        out_dir, state, WEIGHTS_FILE, CONFIG_FILE, FORMAT, FORMAT_VERSION, model.config, provenance
-    )
-
-
-def write_model_files(
-    out_dir, state: dict, weights_name, config_name, fmt, version, config, provenance
-) -> Path:
-    """The writing half of :func:`read_config_doc`, shared by the detector and the classifier:
-    ``state`` as safetensors (``weights_name``) first, then the JSON (``config_name``: format,
-    version, signhunter version, ``config.to_dict()``, provenance), both atomic."""
-    from safetensors.torch import save
-
+        state[k] = v.to(torch.float16) if half and v.is_floating_point() else v
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    data = save(state, metadata={"format": fmt, "format_version": str(version)})
-    atomic_write(out / weights_name, lambda f: f.write(data))
-    doc = {
-        "format": fmt,
-        "format_version": version,
-        "signhunter_version": __version__,
-        "config": config.to_dict(),
-        "provenance": provenance or {},
-    }
-    atomic_write_text(out / config_name, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    write_weights(out / WEIGHTS_FILE, state, KIND)
+    write_header(out / CONFIG_FILE, KIND, {"config": model.config.to_dict()}, provenance)
     return out
 
 
@@ -104,50 +80,14 @@ def read_info(model_dir: str | Path) -> ModelInfo:
     if not path.exists():
         raise ModelError("no such model folder", path)
     if not path.is_dir():
-        if path.suffix in _PICKLES:
-            raise ModelError(_pickle_message(), path)
+        if is_pickle_name(path):
+            raise ModelError(pickle_message(), path)
         raise ModelError(f"not a model folder (expected {WEIGHTS_FILE} and {CONFIG_FILE})", path)
-    weights = path / WEIGHTS_FILE
-    if not weights.is_file():
-        pickles = sorted(p.name for p in path.iterdir() if p.suffix in _PICKLES)
-        if pickles:
-            raise ModelError(f"{pickles[0]}: {_pickle_message()}", path)
+    refuse_pickles(path, WEIGHTS_FILE)
+    if not (path / WEIGHTS_FILE).is_file():
         raise ModelError(f"missing {WEIGHTS_FILE}", path)
-    config, doc = read_config_doc(path, CONFIG_FILE, FORMAT, FORMAT_VERSION, DetectorConfig)
-    return ModelInfo(
-        str(path), config, doc.get("provenance") or {}, doc.get("signhunter_version", "")
-    )
-
-
-def read_config_doc(folder: Path, name: str, fmt: str, version: int, config_cls, what=""):
-    """``(config, doc)`` from the JSON file ``name`` of a model folder, checked: it parses, has
-    format ``fmt`` at ``version``, and its ``config`` builds ``config_cls`` with a class list.
-
-    Shared by the detector's ``config.json`` and the classifier's ``classifier.json``; ``what``
-    ("" or "classifier ") names the part in the one-line errors.
-    """
-    path = Path(folder) / name
-    if not path.is_file():
-        raise ModelError(f"missing {name}", folder)
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError, UnicodeDecodeError) as err:
-        raise ModelError(f"not valid JSON ({str(err).splitlines()[0]})", path) from None
-    kind = "crop classifier" if what else "detector"
-    check_format(doc, fmt, version, path, kind, what.strip() or "model")
-    try:
-        config = config_cls.from_dict(doc.get("config") or {})
-    except (ConfigError, TypeError) as err:
-        raise ModelError(f"{what}configuration of another version: {err}", path) from None
-    if not config.classes:
-        raise ModelError(f"the {what}configuration has no class list", path)
-    return config, doc
-
-
-def _pickle_message() -> str:
-    return (
-        f"a pickle file; signhunter loads only safetensors weights ({WEIGHTS_FILE}), never pickles"
-    )
+    config, header = read_config(path / CONFIG_FILE, KIND, DetectorConfig)
+    return ModelInfo(str(path), config, header.provenance, header.signhunter_version)
 
 
 def _sha256(path: Path) -> str:
@@ -183,20 +123,9 @@ def model_fingerprint(model_dir: str | Path | None = None) -> str:
     return h.hexdigest()
 
 
-def load_model(
-    model_dir: str | Path | None = None, device: str = "cpu", with_classifier: bool = True
-):
-    """``(model, info)`` from a model folder (default: the shipped one), in eval mode.
-
-    A class-agnostic detector comes with its crop classifier (carried by the model, see
-    :func:`signhunter.detect.classifier.attached_classifier`; its info in ``info.classifier``);
-    without one it is a ModelError. ``with_classifier=False`` loads the detector alone (training
-    checkpoints).
-    """
-    import torch
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
+def load_detector(model_dir: str | Path | None = None):
+    """``(GPSRetinaNet in eval mode, ModelInfo)``: the folder's detector alone (training
+    checkpoints, and the first part of :func:`load_model`)."""
     from signhunter.detect.model import GPSRetinaNet
 
     path = Path(model_dir) if model_dir is not None else default_model_dir()
@@ -207,52 +136,39 @@ def load_model(
             path,
         )
     info = read_info(path)
-    try:
-        state = load_file(str(path / WEIGHTS_FILE), device="cpu")
-    except (SafetensorError, OSError, ValueError) as err:
-        raise ModelError(
-            f"not a safetensors file ({str(err).splitlines()[0]})", path / WEIGHTS_FILE
-        ) from None
-    model = GPSRetinaNet(info.config)
-    own = model.state_dict()
-    missing = sorted(set(own) - set(state))
-    unexpected = sorted(set(state) - set(own))
-    bad = [k for k in own if k in state and tuple(state[k].shape) != tuple(own[k].shape)]
-    if missing or unexpected or bad:
-        what = (
-            missing[:1]
-            and f"missing {missing[0]}"
-            or unexpected[:1]
-            and f"unexpected {unexpected[0]}"
-            or f"shape of {bad[0]}"
-        )
-        raise ModelError(
-            f"weights do not fit the configuration ({len(missing)} missing, {len(unexpected)} "
-            f"unexpected, {len(bad)} of another shape; first: {what})",
-            path / WEIGHTS_FILE,
-        )
-    model.load_state_dict(state)
-    model.eval()
-    if with_classifier and tuple(info.config.classes) == AGNOSTIC:
-        from dataclasses import replace
+    model = load_weights(GPSRetinaNet(info.config), path / WEIGHTS_FILE, "weights")
+    return model.eval(), info
 
-        from signhunter.detect import classifier as clf
 
+def load_model(model_dir: str | Path | None = None, device: str = "cpu"):
+    """``(SignDetector in eval mode, ModelInfo)`` from a model folder (default: the shipped
+    one): the detector, and the crop classifier and the size prior where the folder holds them.
+
+    A class-agnostic detector without its crop classifier is a ModelError (load it alone with
+    :func:`load_detector`).
+    """
+    from dataclasses import replace
+
+    import torch
+
+    from signhunter.detect import classifier as clf
+    from signhunter.detect import ranging
+    from signhunter.detect.sign_detector import SignDetector
+
+    detector, info = load_detector(model_dir)
+    path = Path(info.path)
+    classifier = range_model = None
+    if tuple(info.config.classes) == AGNOSTIC:
         if not clf.has_classifier(path):
             raise ModelError(
                 f"a class-agnostic detector without its crop classifier ({clf.WEIGHTS_FILE}, "
                 f"{clf.CONFIG_FILE}): train it with signhunter train classifier DATA --out {path}",
                 path,
             )
-        classifier, cinfo = clf.load_classifier(path, device=device)
-        clf.attach_classifier(model, classifier)
+        classifier, cinfo = clf.load_classifier(path)
         info = replace(info, classifier=cinfo)
-    from signhunter.detect import ranging
-
     if (path / ranging.RANGE_FILE).is_file():
-        from dataclasses import replace
-
-        rm = ranging.read_range_model(path)
-        ranging.attach_range_model(model, rm)
-        info = replace(info, range_model=rm)
-    return model.to(torch.device(device)), info
+        range_model = ranging.read_range_model(path)
+        info = replace(info, range_model=range_model)
+    model = SignDetector(detector, classifier, range_model)
+    return model.eval().to(torch.device(device)), info

@@ -1,20 +1,21 @@
 """Similarity model folders: save, load, and the shipped default.
 
-A folder holds ``model.safetensors`` and ``config.json`` (kind ``"similarity"``, format version
-:data:`FORMAT_VERSION`, the :class:`SimilarityConfig` with its class list, and ``extra``: the
-training command, the noise model used and the test percentiles). Read and written through
-:mod:`signhunter.modelio`; every problem is a :class:`~signhunter.errors.ModelError`.
+A folder holds ``model.safetensors`` and ``config.json`` (kind ``similarity`` in signhunter's
+one model format, :mod:`signhunter.modelio`: the :class:`SimilarityConfig` with its class list,
+and the provenance: the training command, the noise model used and the test percentiles).
+Every problem is a one-line :class:`~signhunter.errors.ModelError`.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from signhunter.errors import ConfigError, ModelError
+from signhunter.errors import ModelError
 from signhunter.track.config import SimilarityConfig
 
 KIND = "similarity"
-FORMAT_VERSION = 1
+WEIGHTS_FILE = "model.safetensors"
+CONFIG_FILE = "config.json"
 
 
 def default_model_dir() -> Path:
@@ -24,33 +25,32 @@ def default_model_dir() -> Path:
     return shipped("similarity")
 
 
-def save_similarity(directory, net, extra: dict | None = None) -> Path:
-    from signhunter.modelio import save_model
+def save_similarity(directory, net, provenance: dict | None = None) -> Path:
+    """Write the network's weights, then its header, into ``directory``."""
+    from signhunter.modelio import write_header, write_weights
 
-    return save_model(
-        directory, net.state_dict(), net.config.to_dict(), KIND, FORMAT_VERSION, extra=extra
-    )
+    directory = Path(directory)
+    write_weights(directory / WEIGHTS_FILE, net.state_dict(), KIND)
+    write_header(directory / CONFIG_FILE, KIND, {"config": net.config.to_dict()}, provenance)
+    return directory
 
 
 def load_similarity(directory=None):
-    """``(SimilarityNet in eval mode, config document)``; ``None`` loads the shipped default."""
-    from signhunter.modelio import load_into, load_state
+    """``(SimilarityNet in eval mode, ModelHeader)``; ``None`` loads the shipped default."""
+    from signhunter.modelio import load_weights, read_config
     from signhunter.track.similarity import SimilarityNet
 
     if directory is None:
         directory = default_model_dir()
-        if not (directory / "config.json").is_file():
+        if not (directory / CONFIG_FILE).is_file():
             raise ModelError(
                 "no shipped similarity model in this installation; train one with "
                 "'signhunter train similarity' and pass --model, or use --method geometric",
                 directory,
             )
-    state, doc = load_state(directory, KIND, FORMAT_VERSION)
-    try:
-        config = SimilarityConfig.from_dict(doc["config"])
-    except (TypeError, ValueError, ConfigError) as err:
-        raise ModelError(f"bad similarity config ({err})", directory) from None
-    net = SimilarityNet(config)
-    load_into(net, state, directory)
-    net.eval()
-    return net, doc
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise ModelError(f"not a model folder (expected a folder with {CONFIG_FILE})", directory)
+    config, header = read_config(directory / CONFIG_FILE, KIND, SimilarityConfig)
+    net = load_weights(SimilarityNet(config), directory / WEIGHTS_FILE, "weights")
+    return net.eval(), header

@@ -155,7 +155,7 @@ def test_train_similarity_then_track_synthetic(tmp_path):
     import json
 
     doc = json.loads((model / "config.json").read_text())
-    assert doc["kind"] == "similarity" and set(doc["extra"]["percentiles"]) == {
+    assert doc["kind"] == "similarity" and set(doc["provenance"]["percentiles"]) == {
         "50",
         "75",
         "90",
@@ -224,7 +224,7 @@ def test_a_detector_folder_given_as_the_similarity_model_is_named(scene):
     tmp, det = scene
     r = run(["track", str(det), "-o", str(tmp / "t.parquet"), "--model", str(default_model_dir())])
     assert r.exit_code == 1 and "None" not in r.output
-    assert "holds a 'signhunter-gps-retinanet' model, expected a 'similarity' model" in r.output
+    assert "holds a 'detector' model, expected a 'similarity' model" in r.output
 
 
 @pytest.mark.parametrize(

@@ -99,5 +99,5 @@ def test_condense_rejects_bad_filter_and_model(runner, tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("[]")
     r = runner.invoke(app, ["condense", str(tables[0]), "--confidence-model", str(bad)])
-    assert r.exit_code != 0 and "not a signhunter sign-confidence model" in r.stderr
+    assert r.exit_code != 0 and "not a signhunter confidence model" in r.stderr
     assert str(bad) in r.stderr

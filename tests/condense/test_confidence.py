@@ -139,7 +139,7 @@ def test_bad_model_files_are_one_line_errors(tmp_path):
     assert str(bad) in str(err.value) and "\n" not in str(err.value)
     doc = _model().to_dict()
     (tmp_path / "other.json").write_text(json.dumps({**doc, "format": "something"}))
-    with pytest.raises(ModelError, match="not a signhunter sign-confidence model"):
+    with pytest.raises(ModelError, match="not a signhunter confidence model"):
         load_confidence(tmp_path / "other.json")
     (tmp_path / "v9.json").write_text(json.dumps({**doc, "format_version": 9}))
     with pytest.raises(ModelError, match="format version 9"):

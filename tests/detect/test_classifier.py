@@ -19,7 +19,6 @@ from signhunter.detect.classifier import (
     WEIGHTS_FILE,
     ClassifierConfig,
     CropClassifier,
-    attached_classifier,
     classify,
     crop_squares,
     crops_from_image,
@@ -27,6 +26,9 @@ from signhunter.detect.classifier import (
     save_classifier,
 )
 from signhunter.detect.config import AGNOSTIC, ClassifierTrainConfig, DetectConfig
+from signhunter.detect.model import GPSRetinaNet
+from signhunter.detect.sign_detector import SignDetector
+from signhunter.detect.weights import load_detector
 from signhunter.errors import ModelError
 from signhunter.synth.renderers import catalogue_renderers
 
@@ -171,7 +173,7 @@ def test_a_broken_classifier_folder_is_a_one_line_model_error(trained, tmp_path)
     shutil.copy(out / WEIGHTS_FILE, bad / WEIGHTS_FILE)
     doc = json.loads((bad / CONFIG_FILE).read_text())
     (bad / CONFIG_FILE).write_text(json.dumps(dict(doc, format_version=7)))
-    with pytest.raises(ModelError, match="classifier format version 7"):
+    with pytest.raises(ModelError, match="model format version 7"):
         load_classifier(bad)
     (bad / CONFIG_FILE).write_text(json.dumps(dict(doc, config=dict(doc["config"], future=1))))
     with pytest.raises(ModelError, match="configuration of another version"):
@@ -179,7 +181,7 @@ def test_a_broken_classifier_folder_is_a_one_line_model_error(trained, tmp_path)
     (bad / CONFIG_FILE).write_text(
         json.dumps(dict(doc, config=dict(doc["config"], widths=[8, 32])))
     )
-    with pytest.raises(ModelError, match="do not fit its configuration"):
+    with pytest.raises(ModelError, match="classifier weights do not fit the configured network"):
         load_classifier(bad)
     (bad / CONFIG_FILE).write_text("{not json")
     with pytest.raises(ModelError, match="not valid JSON"):
@@ -207,8 +209,8 @@ def test_an_agnostic_detector_needs_its_classifier(tmp_path):
     with pytest.raises(ModelError, match="train it with signhunter train classifier") as err:
         load_model(folder)
     assert "\n" not in str(err.value)
-    model, info = load_model(folder, with_classifier=False)  # training checkpoints
-    assert attached_classifier(model) is None and info.classifier is None
+    model, info = load_detector(folder)  # training checkpoints: the detector alone
+    assert isinstance(model, GPSRetinaNet) and info.classifier is None
 
 
 def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(trained, tmp_path):
@@ -218,11 +220,15 @@ def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(t
     survey, clf_dir, _ = trained
     folder = _agnostic_folder(tmp_path, clf_dir)
     model, info = load_model(folder)
-    classifier = attached_classifier(model)
+    classifier = model.classifier
+    assert isinstance(model, SignDetector) and model.two_stage
     assert classifier is not None and info.classifier.config.classes == TRAINED
-    assert "crop_classifier" not in model.state_dict() and not any(
-        k.startswith("crop_classifier") for k in model.state_dict()
-    )
+    assert model.classes == TRAINED and model.config.classes == AGNOSTIC
+    # one module of the two parts: each part's weights under its own prefix
+    keys = set(model.state_dict())
+    assert keys == {f"detector.{k}" for k in model.detector.state_dict()} | {
+        f"classifier.{k}" for k in classifier.state_dict()
+    }
     frames = survey.frames.iloc[:4]
     cfg = DetectConfig(score_threshold=0.0, num_workers=0, chunk_frames=2)  # random weights
     df = detect(frames, survey.roots, model, cfg).detections
@@ -242,7 +248,7 @@ def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(t
     back = tables.read_table(tmp_path / "d.parquet", "detections")
     assert {"det_score", "class_score", "sign_score"} <= set(back.columns)
     # the single-stage detector of the same folder: its own labels, no extra columns
-    alone, _ = load_model(folder, with_classifier=False)
+    alone, _ = load_detector(folder)
     plain = detect(frames, survey.roots, alone, cfg).detections
     assert set(plain["label"]) == {"sign"} and "det_score" not in plain.columns
     assert np.allclose(np.sort(plain["score"]), np.sort(df["det_score"]), atol=1e-6)

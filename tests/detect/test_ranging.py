@@ -89,13 +89,20 @@ def test_save_and_read_round_trip(tmp_path):
     assert ranging.read_range_model(tmp_path) == model
 
 
+_HEADER = {"format": "signhunter-model", "format_version": 2, "kind": "range"}
+
+
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("{not json", "not a JSON file"),
+        ("{not json", "not valid JSON"),
         (json.dumps({"format": "other"}), "not a signhunter range model"),
-        (json.dumps({"format": ranging.FORMAT, "format_version": 99}), "format version 99"),
-        (json.dumps({"format": ranging.FORMAT, "format_version": 1, "model": {}}), "malformed"),
+        (json.dumps({"format": "signhunter-model", "format_version": 99}), "format version 99"),
+        (json.dumps(_HEADER | {"kind": "detector"}), "holds a 'detector' model"),
+        (json.dumps(_HEADER | {"model": {}}), "malformed"),
+        (json.dumps(_HEADER), "has no 'model' object"),
+        # the first format is still read (and checked)
+        (json.dumps({"format": "signhunter-range-model", "format_version": 1}), "no 'model'"),
     ],
 )
 def test_a_bad_range_file_is_one_line_naming_it(tmp_path, text, message):

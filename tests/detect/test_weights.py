@@ -16,10 +16,10 @@ def test_save_load_round_trip_gives_identical_outputs(tiny_model, tmp_path):
     assert info.config == tiny_model.config
     assert info.provenance["command"] == "signhunter train detector x"
     image = torch.rand(3, 64, 96)
-    for m in (tiny_model, loaded):
+    for m in (tiny_model, loaded.detector):
         m.score_thresh = 0.0
     with torch.no_grad():
-        a, b = tiny_model([image])[0], loaded([image])[0]
+        a, b = tiny_model([image])[0], loaded([image])[0]  # the composed module, one stage
     for key in ("boxes", "scores", "labels", "offsets"):
         assert torch.equal(a[key], b[key])
 
@@ -54,11 +54,30 @@ def test_another_format_version_is_refused(tiny_model, tmp_path):
     path.write_text(json.dumps(doc))
     with pytest.raises(ModelError, match="model format version 99"):
         read_info(tmp_path / "m")
-    doc["format_version"] = 1
+    doc["format_version"] = 2
     doc["config"]["future_option"] = 3
     path.write_text(json.dumps(doc))
     with pytest.raises(ModelError, match="configuration of another version"):
         read_info(tmp_path / "m")
+
+
+def test_a_folder_in_the_first_format_still_loads(tiny_model, tmp_path):
+    """Model folders written by an earlier signhunter (one format name per model) are read."""
+    save_model(tiny_model, tmp_path / "m", {"command": "x"})
+    path = tmp_path / "m" / CONFIG_FILE
+    doc = json.loads(path.read_text())
+    first = {k: doc[k] for k in ("config", "provenance", "signhunter_version")}
+    path.write_text(json.dumps(first | {"format": "signhunter-gps-retinanet", "format_version": 1}))
+    model, info = load_model(tmp_path / "m")
+    assert info.config == tiny_model.config and info.provenance == {"command": "x"}
+    path.write_text(json.dumps(first | {"format": "signhunter-gps-retinanet", "format_version": 3}))
+    with pytest.raises(ModelError, match="version 3 of 'signhunter-gps-retinanet'"):
+        load_model(tmp_path / "m")
+    path.write_text(
+        json.dumps(first | {"format": "signhunter-crop-classifier", "format_version": 1})
+    )
+    with pytest.raises(ModelError, match="holds a 'classifier' model, expected a 'detector'"):
+        load_model(tmp_path / "m")
 
 
 def test_pickle_files_are_never_loaded(tiny_model, tmp_path):
@@ -82,7 +101,7 @@ def test_weights_of_another_shape_are_refused(tiny_model, tmp_path):
     doc = json.loads(path.read_text())
     doc["config"]["fpn_channels"] = 32
     path.write_text(json.dumps(doc))
-    with pytest.raises(ModelError, match="weights do not fit the configuration"):
+    with pytest.raises(ModelError, match="weights do not fit the configured network"):
         load_model(tmp_path / "m")
 
 

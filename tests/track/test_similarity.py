@@ -41,9 +41,10 @@ def test_weights_round_trip(tmp_path):
     cfg = SimilarityConfig(classes=("A", "B"))
     torch.manual_seed(1)
     net = SimilarityNet(cfg).eval()
-    save_similarity(tmp_path / "m", net, extra={"note": "x"})
-    back, doc = load_similarity(tmp_path / "m")
-    assert back.config == cfg and doc["extra"]["note"] == "x"
+    save_similarity(tmp_path / "m", net, provenance={"note": "x"})
+    back, header = load_similarity(tmp_path / "m")
+    assert back.config == cfg and header.provenance["note"] == "x"
+    assert json.loads((tmp_path / "m" / "config.json").read_text())["format"] == "signhunter-model"
     x = batch(cfg)
     assert torch.equal(net(*x), back(*x))
 
@@ -62,7 +63,7 @@ def test_bad_model_folders(tmp_path):
         load_similarity(d)
     (d / "config.json").write_text(json.dumps(doc))
     (d / "model.safetensors").write_bytes(b"not tensors")
-    with pytest.raises(ModelError, match="corrupt weights"):
+    with pytest.raises(ModelError, match="not a safetensors file"):
         load_similarity(d)
     doc["config"]["classes"] = ["A", "B"]  # another vocabulary: the tensors do not fit
     save_similarity(d, net)
@@ -111,9 +112,9 @@ def test_stack_ranks_order_an_assembly_top_down():
 
 
 def test_shipped_default_loads_and_scores_pairs():
-    net, doc = load_similarity(None)
-    assert doc["kind"] == "similarity" and len(net.config.classes) > 50
-    assert set(doc["extra"]["percentiles"]) == {"50", "75", "90", "95", "97", "98", "99"}
+    net, header = load_similarity(None)
+    assert header.kind == "similarity" and len(net.config.classes) > 50
+    assert set(header.provenance["percentiles"]) == {"50", "75", "90", "95", "97", "98", "99"}
     x = batch(net.config, n=3)
     out = net(*x)
     assert out.shape == (3,) and bool(((out >= 0) & (out <= 1)).all())
