@@ -122,7 +122,8 @@ def main(argv=None):
         for gap in (0, 2):
             cfg = TrackConfig(method=method, max_gap=gap)
             tracker = LearnedTracker(cfg, net=net) if method == "learned" else None
-            out, summary = track(dets, cfg, tload, tracker=tracker)
+            result = track(dets, cfg, tload, tracker=tracker)
+            out, summary = result.table, result.summary
             m = tracking_metrics(out, tann)
             report["methods"][f"{method} max_gap={gap}"] = {
                 k: (round(m[k], 4) if isinstance(m[k], float) else m[k])

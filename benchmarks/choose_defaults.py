@@ -145,10 +145,11 @@ def main() -> None:
         dets = with_image_sizes(dets, roots, None)
         for method in args.trackers:
             cfg_t = replace(TrackConfig(), method=method, model_dir=args.similarity)
-            tracks, _ = track(dets, cfg_t, load)
+            tracks = track(dets, cfg_t, load).table
             for cfg in grid(args):
-                signs = condense(tracks, cfg)
-                m, matches = evaluate(signs, ann, ev, names)
+                signs = condense(tracks, cfg).table
+                result = evaluate(signs, ann, ev, names)
+                m, matches = result.summary, result.table
                 kinds = fp_kinds(matches, truth, args.radius)
                 row = {
                     "cut": cut,

@@ -136,12 +136,12 @@ def main() -> None:
         cfg = replace(TrackConfig(), method=method)
         d = with_image_sizes(d, roots, None) if "width" not in d.columns else d
         t = time.perf_counter()
-        tracks, _ = track(d, cfg, load)
+        tracks = track(d, cfg, load).table
         return tracks, time.perf_counter() - t
 
     def scores(tracks, method="weighted", sign_filter=CondenseConfig().sign_filter):
-        signs = condense(tracks, CondenseConfig(method=method, sign_filter=sign_filter))
-        return evaluate(signs, ann, ev, truth_segments)[0]
+        signs = condense(tracks, CondenseConfig(method=method, sign_filter=sign_filter)).table
+        return evaluate(signs, ann, ev, truth_segments).summary
 
     # end to end and the condensing methods, on the learned tracker's tracks
     tracks, _ = run_tracker(dets, "learned")

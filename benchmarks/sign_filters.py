@@ -99,8 +99,8 @@ def main() -> None:
         for i in test:
             seg, tracks, ann = items[i]
             for name, (cfg, _) in filters.items():
-                signs = condense(tracks, cfg, confidence=model)
-                m, _ = evaluate(signs, ann, EvaluateConfig(), [seg.rsplit("/", 1)[1]])
+                signs = condense(tracks, cfg, confidence=model).table
+                m = evaluate(signs, ann, EvaluateConfig(), [seg.rsplit("/", 1)[1]]).summary
                 totals[name] += (m["tp"], m["fp"], m["fn"])
     print(
         f"{len(items)} segments, {sum(s.n_truth for s in labelled)} truth signs, "

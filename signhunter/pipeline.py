@@ -24,11 +24,8 @@ from signhunter.condense.config import CondenseConfig
 from signhunter.detect.config import DetectConfig
 from signhunter.evaluate.config import EvaluateConfig
 from signhunter.metadata import (
-    condense_metadata,
     detect_metadata,
-    evaluate_metadata,
     skipped_images,
-    track_metadata,
 )
 from signhunter.report.config import ReportConfig
 from signhunter.track.config import TrackConfig
@@ -104,9 +101,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     from signhunter.report.data import load_run
     from signhunter.report.html import build_report
     from signhunter.tables import atomic_write_text, write_table
-    from signhunter.track.images import image_loader, with_image_sizes
     from signhunter.track.stage import track
-    from signhunter.track.trackers import get_tracker
 
     report = progress or (lambda stage, done, total, info: None)
     summary = RunSummary(run_dir=run_dir)
@@ -126,7 +121,6 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     summary.problems = len(survey.problems)
     if len(survey.frames) == 0:
         raise InputError("no usable frame in any segment", ", ".join(map(str, paths)))
-    roots = {name: str(Path(root).resolve()) for name, root in survey.roots.items()}
 
     # --- detect (resumable: finished parts survive an interrupted run)
     t0 = clock()
@@ -156,59 +150,45 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
 
     # --- track
     t0 = clock()
-    tracker = get_tracker(config.track.method, config.track)
-    load, _ = image_loader(roots, None)
-    if tracker.needs_images and len(detections) and "width" not in detections.columns:
-        detections = with_image_sizes(detections, roots, None)
-    tracks, tsum = track(
+    tracked = track(
         detections,
         config.track,
-        load,
-        progress=lambda d, t: report("track", d, t, ""),
-        tracker=tracker,
+        progress=lambda d, t, info="": report("track", d, t, info),
         source=str(run_dir / "detections.parquet"),
+        upstream=meta,
     )
-    summary.tracks = int(tsum.tracks)
-    meta_t = track_metadata(meta, config.track)
-    summary.files.append(write_table(tracks, run_dir / "tracks.parquet", "tracks", meta_t))
+    summary.tracks = int(tracked.summary.tracks)
+    summary.files.append(tracked.write(run_dir / "tracks.parquet"))
     summary.seconds["track"] = clock() - t0
 
     # --- condense
     t0 = clock()
-    n_tracks = max(int(tracks["track_id"].nunique()) if len(tracks) else 0, 1)
-    done = [0]
-
-    def step(n: int = 1) -> None:
-        done[0] += n
-        report("condense", done[0], n_tracks, "")
-
-    signs = condense(tracks, config.condense, progress=step, source=str(run_dir / "tracks.parquet"))
-    summary.signs = len(signs)
-    meta_s = condense_metadata(meta_t, config.condense, str(run_dir / "tracks.parquet"))
-    summary.files.append(write_table(signs, run_dir / "signs.parquet", "signs", meta_s))
+    condensed = condense(
+        tracked.table,
+        config.condense,
+        progress=lambda d, t, info="": report("condense", d, t, info),
+        source=str(run_dir / "tracks.parquet"),
+        upstream=tracked.metadata,
+    )
+    summary.signs = len(condensed.table)
+    summary.files.append(condensed.write(run_dir / "signs.parquet"))
     summary.seconds["condense"] = clock() - t0
 
     # --- evaluate and report, where the data carries truth
     if len(survey.annotations):
         t0 = clock()
-        metrics, matches = evaluate(
-            signs,
+        evaluated = evaluate(
+            condensed.table,
             survey.annotations,
             config.evaluate,
             [s.name for s in survey.segments],
             source=str(run_dir / "signs.parquet"),
         )
+        metrics = evaluated.summary
         metrics["truth"] = ", ".join(map(str, paths))
         atomic_write_text(run_dir / "metrics.json", metrics_json(metrics))
         summary.files.append(str(run_dir / "metrics.json"))
-        summary.files.append(
-            write_table(
-                matches,
-                run_dir / "matches.parquet",
-                "matches",
-                evaluate_metadata(config.evaluate, str(run_dir / "signs.parquet")),
-            )
-        )
+        summary.files.append(evaluated.write(run_dir / "matches.parquet"))
         summary.metrics = metrics
         summary.seconds["evaluate"] = clock() - t0
         t0 = clock()

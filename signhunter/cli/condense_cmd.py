@@ -7,7 +7,6 @@ import typer
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import condense_method_option, sign_filter_option
 from signhunter.condense.config import CondenseConfig
-from signhunter.metadata import condense_metadata
 
 _D = CondenseConfig()  # the defaults, declared once in the config
 
@@ -84,8 +83,8 @@ def condense_command(
     Triangulation and MRF fall back to the weighted average where the geometry cannot decide;
     the fallback column says why.
     """
-    from signhunter.condense.stage import condense, fallback_counts
-    from signhunter.tables import read_table, resolve_output, write_table
+    from signhunter.condense.stage import condense
+    from signhunter.tables import read_table, resolve_output
 
     config = CondenseConfig(
         method=method,
@@ -103,37 +102,27 @@ def condense_command(
     console = stderr_console()
     source = "<stdin>" if tracks == "-" else tracks
     df = read_table(tracks, "tracks")
-    n_tracks = int(df["track_id"].nunique())
-    from signhunter.condense.confidence import load_confidence
-
-    model = load_confidence(confidence_model)  # a bad model file fails before any work
-    stats: dict = {}
     with progress(console, transient=True) as bar:
-        task = bar.add_task(f"condense ({method})", total=n_tracks, info="")
-        signs = condense(
+        task = bar.add_task(f"condense ({method})", total=None, info="")
+        result = condense(
             df,
             config,
-            progress=lambda n: bar.advance(task, n),
+            progress=lambda d, t, info="": bar.update(task, completed=d, total=t),
             source=source,
-            confidence=model,
-            stats=stats,
         )
-    meta = condense_metadata(df.attrs.get("signhunter"), config, source)
-    where = write_table(signs, dest, "signs", metadata=meta)
-    falls = fallback_counts(signs)
+    where = result.write(dest)
+    s = result.summary
     note = ""
-    if falls:
-        total = sum(falls.values())
+    if s.fallbacks:
         note = (
-            f"; {total} fell back to weighted ("
-            + ", ".join(f"{n} {why}" for why, n in falls.items())
+            f"; {sum(s.fallbacks.values())} fell back to weighted ("
+            + ", ".join(f"{n} {why}" for why, n in s.fallbacks.items())
             + ")"
         )
-    dropped = stats.get("dropped", 0)
-    if dropped:
-        note += f"; {dropped} of {stats['signs']} dropped by the {sign_filter} filter"
+    if s.dropped:
+        note += f"; {s.dropped} of {s.signs} dropped by the {s.sign_filter} filter"
     console.print(
-        f"condense: {len(df)} detections in {n_tracks} tracks -> {len(signs)} signs "
-        f"(method {method}{note}) -> {where}",
+        f"condense: {s.detections} detections in {s.tracks} tracks -> {s.kept} signs "
+        f"(method {s.method}{note}) -> {where}",
         soft_wrap=True,
     )

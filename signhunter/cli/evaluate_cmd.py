@@ -9,7 +9,6 @@ import typer
 
 from signhunter.cli.common import handle_errors, stderr_console
 from signhunter.evaluate.config import EvaluateConfig
-from signhunter.metadata import evaluate_metadata
 
 _D = EvaluateConfig()
 TOP_CLASSES = 10  # classes shown on screen (all of them are in metrics.json)
@@ -56,7 +55,7 @@ def evaluate_command(
     from signhunter.errors import InputError, output_error
     from signhunter.evaluate.metrics import metrics_json
     from signhunter.evaluate.stage import evaluate
-    from signhunter.tables import atomic_write_text, read_table, write_table
+    from signhunter.tables import atomic_write_text, read_table
 
     config = EvaluateConfig(radius_m=radius, match_class=match_class)  # bad radius: fail first
     if output is not None and output.exists() and not output.is_dir():
@@ -65,7 +64,8 @@ def evaluate_command(
     annotations, truth_segments, problems = load_truth(truth)
     source = "<stdin>" if signs == "-" else signs
     pred = read_table(signs, "signs")
-    metrics, matches = evaluate(pred, annotations, config, truth_segments, source=source)
+    result = evaluate(pred, annotations, config, truth_segments, source=source)
+    metrics = result.summary
     metrics["truth"] = str(truth)
     if output is not None:
         try:
@@ -73,12 +73,7 @@ def evaluate_command(
         except OSError as err:
             raise output_error(err, output) from None
         atomic_write_text(output / "metrics.json", metrics_json(metrics))
-        write_table(
-            matches,
-            output / "matches.parquet",
-            "matches",
-            metadata=evaluate_metadata(config, source),
-        )
+        result.write(output / "matches.parquet")
     elif sys.stdout is not None and not sys.stdout.isatty():
         sys.stdout.write(metrics_json(metrics))
         sys.stdout.flush()

@@ -8,9 +8,7 @@ import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import tracker_option
-from signhunter.metadata import track_metadata
 from signhunter.track.config import TrackConfig
-from signhunter.track.images import image_loader, with_image_sizes
 
 _D = TrackConfig()
 
@@ -44,10 +42,8 @@ def register(app: typer.Typer) -> None:
         ),
     ):
         """Join detections of the same sign across frames (similarity network + Hungarian)."""
-        from signhunter.errors import ConfigError
-        from signhunter.tables import read_table, resolve_output, write_table
+        from signhunter.tables import read_table, resolve_output
         from signhunter.track.stage import track
-        from signhunter.track.trackers import get_tracker
 
         console = stderr_console()
         dest = resolve_output(output, "tracks table")
@@ -57,36 +53,19 @@ def register(app: typer.Typer) -> None:
             max_gap=max_gap,
             model_dir=None if model is None else str(model),
         )
-        tracker = get_tracker(config.method, config)
         df = read_table(detections, "detections")
         name = "<stdin>" if detections == "-" else detections
-        meta = dict(df.attrs.get("signhunter", {}))
-        if meta.get("table") not in (None, "detections"):
-            from signhunter.errors import SchemaError
-
-            raise SchemaError(
-                f"this is a {meta['table']!r} table; track reads a 'detections' table", name
-            )
-        roots = meta.get("segments") or {}
-        load, known = image_loader(roots if isinstance(roots, dict) else {}, data)
-        if tracker.needs_images and len(df) and not known:
-            raise ConfigError(
-                f"{name}: the detections do not say where their images are; give --data DIR "
-                "(or --method geometric, which needs no images)"
-            )
-        if tracker.needs_images and known and "width" not in df.columns:
-            df = with_image_sizes(df, roots if isinstance(roots, dict) else {}, data)
         with progress(console, transient=True) as bar:
             task = bar.add_task("track", total=max(len(df), 1), info="")
-            tracks, summary = track(
+            result = track(
                 df,
                 config,
-                load,
-                progress=lambda d, t: bar.update(task, completed=d, total=t),
-                tracker=tracker,
+                progress=lambda d, t, info="": bar.update(task, completed=d, total=t, info=info),
                 source=name,
+                data=data,
             )
-        where = write_table(tracks, dest, "tracks", metadata=track_metadata(meta, config))
+        where = result.write(dest)
+        summary = result.summary
         console.print(
             f"{summary.detections} detections -> {summary.tracks} tracks "
             f"({summary.segments} segments, {summary.frames} frames, method {summary.method}, "

@@ -3,7 +3,7 @@ the doubtful ones dropped)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -14,58 +14,85 @@ from signhunter.condense.config import CondenseConfig
 from signhunter.condense.methods import get_condenser
 from signhunter.errors import InputError
 from signhunter.geo import haversine_m
+from signhunter.metadata import condense_metadata
+from signhunter.stages import Progress, StageResult
 from signhunter.tables import SIGNS, TRACKS, empty_frame, require_positions, to_arrow, to_pandas
 
 # beyond the declared ``signs`` columns
 EXTRA_COLUMNS = ("max_score", "n_views", "spread_m", "fallback", "confidence")
 
 
+@dataclass(frozen=True)
+class CondenseSummary:
+    """What a condense pass did: its tracks, the signs before and after the filter, and how
+    many a geometric method handed to the weighted average (by reason)."""
+
+    method: str
+    detections: int
+    tracks: int
+    signs: int  # before the filter
+    dropped: int  # by the filter
+    sign_filter: str
+    fallbacks: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def kept(self) -> int:
+        return self.signs - self.dropped
+
+
 def condense(
     tracks: pd.DataFrame,
     config: CondenseConfig | None = None,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress | None = None,
     source: str = "<tracks>",
     confidence: ConfidenceModel | None = None,
-    stats: dict | None = None,
-) -> pd.DataFrame:
-    """The signs of ``tracks`` (a DataFrame with the ``tracks`` columns): stitched, condensed,
-    scored and filtered as ``config`` says.
+    upstream: dict | None = None,
+) -> StageResult[CondenseSummary]:
+    """The ``condense`` stage: the signs of ``tracks`` (a DataFrame with the ``tracks``
+    columns), stitched, condensed, scored and filtered as ``config`` says, with the summary and
+    the table's metadata (``upstream``: the tracks' metadata, default ``tracks.attrs``).
 
     Each sign carries a ``confidence`` (:mod:`signhunter.condense.confidence`; ``confidence``
-    or else ``config.confidence_model`` or else the shipped model). ``config.sign_filter``
-    then keeps: ``confidence``, the signs at least ``config.min_confidence`` (None: the model's
-    own threshold); ``count``, the signs of at least ``min_detections`` detections or a mean
-    score of ``single_min_score``; ``none``, every sign (the paper: one sign per track).
-    Columns, order and errors as :func:`condense_all`. ``stats``, when given, is filled with
-    ``tracks``, ``signs`` (before the filter) and ``dropped`` (by it), for summaries.
+    or else ``config.confidence_model`` or else the shipped model, loaded before any work).
+    ``config.sign_filter`` then keeps: ``confidence``, the signs at least
+    ``config.min_confidence`` (None: the model's own threshold); ``count``, the signs of at
+    least ``min_detections`` detections or a mean score of ``single_min_score``; ``none``, every
+    sign (the paper: one sign per track). Columns, order and errors as :func:`condense_all`;
+    ``progress(done, total)`` counts tracks.
     """
     config = config or CondenseConfig()
+    if upstream is None:
+        upstream = dict(tracks.attrs.get("signhunter") or {})
+    model = confidence or load_confidence(config.confidence_model)  # a bad file fails first
     stitched, signs = condense_all(tracks, config, progress, source)
-    if stats is not None:
-        n_tracks = int(pd.unique(tracks["track_id"]).size) if len(tracks) else 0
-        stats.update({"tracks": n_tracks, "signs": len(signs), "dropped": 0})
-    if signs.empty:
-        return signs
-    model = confidence or load_confidence(config.confidence_model)
-    signs["confidence"] = model.predict(sign_features(stitched, signs)).astype(np.float32)
-    if config.sign_filter == "confidence":
-        cut = model.threshold if config.min_confidence is None else config.min_confidence
-        keep = signs["confidence"].to_numpy() >= cut
-    elif config.sign_filter == "count":
-        keep = (signs["n_detections"].to_numpy() >= config.min_detections) | (
-            signs["score"].to_numpy() >= config.single_min_score
-        )
-    else:
-        keep = np.ones(len(signs), dtype=bool)
-    if stats is not None:
-        stats["dropped"] = int((~keep).sum())
-    return signs[keep].reset_index(drop=True)
+    n_tracks = int(pd.unique(tracks["track_id"]).size) if len(tracks) else 0
+    keep = np.ones(len(signs), dtype=bool)
+    if not signs.empty:
+        signs["confidence"] = model.predict(sign_features(stitched, signs)).astype(np.float32)
+        if config.sign_filter == "confidence":
+            cut = model.threshold if config.min_confidence is None else config.min_confidence
+            keep = signs["confidence"].to_numpy() >= cut
+        elif config.sign_filter == "count":
+            keep = (signs["n_detections"].to_numpy() >= config.min_detections) | (
+                signs["score"].to_numpy() >= config.single_min_score
+            )
+    kept = signs[keep].reset_index(drop=True)
+    summary = CondenseSummary(
+        method=config.method,
+        detections=len(tracks),
+        tracks=n_tracks,
+        signs=len(signs),
+        dropped=int((~keep).sum()),
+        sign_filter=config.sign_filter,
+        fallbacks=fallback_counts(kept),
+    )
+    return StageResult("condense", kept, summary, condense_metadata(upstream, config, source))
 
 
 def condense_all(
     tracks: pd.DataFrame,
     config: CondenseConfig | None = None,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress | None = None,
     source: str = "<tracks>",
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``(stitched tracks, signs)``: one sign per track after stitching, none dropped.
@@ -74,8 +101,8 @@ def condense_all(
     track (``max_score`` beside it); ``spread_m`` the RMS Haversine distance of the track's own
     detection positions from the sign; ``n_views`` the number of distinct frames; ``fallback``
     the reason a geometric method fell back to the weighted average ("" when it did not).
-    Rows are ordered by segment, first frame and sign id. ``progress(n)`` is called after each
-    batch of ``n`` tracks. Raises :class:`SchemaError` for a malformed table and
+    Rows are ordered by segment, first frame and sign id. ``progress(done, total)`` is called
+    after each track. Raises :class:`SchemaError` for a malformed table and
     :class:`InputError` for a track spread over several segments (both naming ``source``).
     """
     config = config or CondenseConfig()
@@ -88,7 +115,8 @@ def condense_all(
 
     tracks, _ = stitch_tracks(tracks, config)
     rows = []
-    for track_id, group in tracks.groupby("track_id", sort=True):
+    groups = tracks.groupby("track_id", sort=True)
+    for track_id, group in groups:
         segments = pd.unique(group["segment"])
         if len(segments) != 1:
             shown = ", ".join(map(repr, sorted(map(str, segments))[:3]))
@@ -118,7 +146,7 @@ def condense_all(
             }
         )
         if progress is not None:
-            progress(1)
+            progress(len(rows), groups.ngroups)
     out = pd.DataFrame(rows).sort_values(["segment", "first_frame", "sign_id"], kind="stable")
     out = out.reset_index(drop=True)
     out = out.astype(

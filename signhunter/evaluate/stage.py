@@ -10,6 +10,8 @@ from signhunter.evaluate.config import EvaluateConfig
 from signhunter.evaluate.matching import match_signs
 from signhunter.evaluate.metrics import compute_metrics, summarize
 from signhunter.evaluate.truth import truth_signs
+from signhunter.metadata import evaluate_metadata
+from signhunter.stages import StageResult
 from signhunter.tables import SIGNS, to_arrow, to_pandas
 
 
@@ -19,16 +21,17 @@ def evaluate(
     config: EvaluateConfig | None = None,
     truth_segments: Iterable[str] | None = None,
     source: str = "<signs>",
-) -> tuple[dict, pd.DataFrame]:
-    """Match ``signs`` (a ``signs`` table) against the truth in ``annotations``.
+) -> StageResult[dict]:
+    """The ``evaluate`` stage: match ``signs`` (a ``signs`` table) against the truth in
+    ``annotations``.
 
     ``truth_segments``: the segments the truth covers, including segments without any sign
     (a survey's frames know them, an annotations table does not); default: the segments of
     ``annotations``. Predictions in other segments count as FPs and are named in
-    ``metrics["segments_missing_truth"]``. Returns ``(metrics, matches)``: the metrics dict
-    (:func:`compute_metrics` plus ``radius_m``, ``match_class``, ``segments_missing_truth`` and
-    ``n_segments``) and the ``matches`` table. Never raises for empty inputs: no truth signs
-    give tp = 0, recall None; no predictions give precision None.
+    ``metrics["segments_missing_truth"]``. The result's table is the ``matches`` table, its
+    summary the metrics dict (:func:`compute_metrics` plus ``radius_m``, ``match_class``,
+    ``segments_missing_truth`` and ``n_segments``; ``metrics.json``). Never raises for empty
+    inputs: no truth signs give tp = 0, recall None; no predictions give precision None.
     """
     config = config or EvaluateConfig()
     pred = to_pandas(to_arrow(signs, SIGNS, source))
@@ -50,4 +53,4 @@ def evaluate(
             "n_segments": len(covered | set(map(str, pred["segment"]))),
         }
     )
-    return metrics, matches
+    return StageResult("evaluate", matches, metrics, evaluate_metadata(config, source))

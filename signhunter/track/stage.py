@@ -22,15 +22,19 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from signhunter.assignment import assign
-from signhunter.errors import InputError, SchemaError
+from signhunter.errors import ConfigError, InputError, SchemaError
+from signhunter.metadata import track_metadata
+from signhunter.stages import Progress, StageResult
 from signhunter.tables import DETECTIONS, empty_frame, require_positions, to_arrow, to_pandas
 from signhunter.track.config import TrackConfig
 from signhunter.track.features import det_arrays
+from signhunter.track.images import image_loader, with_image_sizes
 from signhunter.track.trackers import SegmentContext, Tracker, get_tracker
 
 
@@ -98,19 +102,56 @@ def track(
     detections: pd.DataFrame,
     config: TrackConfig = TrackConfig(),
     load_image: Callable[[str, str], np.ndarray] | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Progress | None = None,
     tracker: Tracker | None = None,
     source: str = "<detections>",
-) -> tuple[pd.DataFrame, TrackSummary]:
-    """Tracks of ``detections`` (a DETECTIONS DataFrame): every column plus ``track_id``.
+    upstream: dict | None = None,
+    data: Path | None = None,
+) -> StageResult[TrackSummary]:
+    """The ``track`` stage: the tracks of ``detections`` (a DETECTIONS DataFrame), every
+    column plus ``track_id``, with the summary and the table's metadata.
 
     Rows come back sorted by segment, frame, detection_id; ``track_id`` is unique in the
     table, numbered from 0 in the order tracks start. ``tracker`` overrides ``config.method``
-    (e.g. a learned tracker holding an already loaded network).
+    (e.g. a learned tracker holding an already loaded network). ``upstream``: the detections'
+    metadata (default: ``detections.attrs``, as :func:`~signhunter.tables.read_table` leaves
+    it), kept in the tracks' and naming the segments' folders; a tracker that looks at crops
+    reads them from there (or from ``data``, :class:`~signhunter.io.segments.SegmentFolders`)
+    unless ``load_image`` is given. ``progress(done, total)`` counts detections.
     """
+    if upstream is None:
+        upstream = dict(detections.attrs.get("signhunter") or {})
+    if upstream.get("table") not in (None, "detections"):
+        raise SchemaError(
+            f"this is a {upstream['table']!r} table; track reads a 'detections' table", source
+        )
+    tracker = tracker or get_tracker(config.method, config)
+    if tracker.needs_images and load_image is None and len(detections):
+        detections, load_image = _images_of(detections, upstream, data, source)
+    tracks, summary = _assign(detections, config, load_image, progress, tracker, source)
+    return StageResult("track", tracks, summary, track_metadata(upstream, config))
+
+
+def _images_of(detections: pd.DataFrame, upstream: dict, data: Path | None, source: str):
+    """``(detections with image sizes, load_image)`` from the segment folders the metadata
+    names (or ``data``); a ConfigError when no folder is known."""
+    roots = upstream.get("segments") or {}
+    roots = roots if isinstance(roots, dict) else {}
+    load, known = image_loader(roots, data)
+    if not known:
+        raise ConfigError(
+            f"{source}: the detections do not say where their images are; give --data DIR "
+            "(or --method geometric, which needs no images)"
+        )
+    if "width" not in detections.columns:
+        detections = with_image_sizes(detections, roots, data)
+    return detections, load
+
+
+def _assign(detections, config, load_image, progress, tracker, source):
+    """``(tracks, summary)``: the tracker over every segment's frames, in order."""
     start = time.perf_counter()
     df = check_detections(detections, source)
-    tracker = tracker or get_tracker(config.method, config)
     summary = TrackSummary(method=tracker.name)
     if len(df) == 0:
         out = empty_frame("tracks")
@@ -179,7 +220,7 @@ def track(
                     next_id += 1
             done += len(cur)
             if progress:
-                progress(done, len(df))
+                progress(done, len(df), f"{next_id} tracks")
         track_ids[seg_rows] = local
     out = df.copy()
     out["track_id"] = track_ids

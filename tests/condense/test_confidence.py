@@ -191,18 +191,20 @@ def test_shipped_model_loads_and_uses_every_feature():
 def test_filter_modes(make_track):
     tracks = _three_tracks(make_track)
     base = CondenseConfig(stitch_radius_m=0.0, sign_filter="confidence")
-    everything = condense(tracks, replace(base, sign_filter="none"))
+    everything = condense(tracks, replace(base, sign_filter="none")).table
     assert sorted(everything["sign_id"]) == [1, 2, 3]
     assert everything["confidence"].between(0, 1).all()
-    keep_all = condense(tracks, replace(base, min_confidence=0.0))
+    keep_all = condense(tracks, replace(base, min_confidence=0.0)).table
     assert len(keep_all) == 3
-    assert condense(tracks, replace(base, min_confidence=1.0)).empty
+    assert condense(tracks, replace(base, min_confidence=1.0)).table.empty
     # an explicit model: the filter keeps what its threshold says
     model = _model(features=("mean_score",), mean=(0.5,), scale=(0.1,), weights=(5.0,))
-    stats: dict = {}
-    kept = condense(tracks, base, confidence=model, stats=stats)
+    result = condense(tracks, base, confidence=model)
+    kept = result.table
     assert sorted(kept["sign_id"]) == [1, 3]  # mean scores 0.7 and 0.6 over 0.5; 0.4 is not
-    assert stats == {"tracks": 3, "signs": 3, "dropped": 1}
+    s = result.summary
+    assert (s.tracks, s.signs, s.dropped, s.kept) == (3, 3, 1, 3 - 1)
+    assert s.detections == len(tracks) and s.sign_filter == "confidence"
     with pytest.raises(ConfigError, match="unknown sign filter 'best': expected one of"):
         CondenseConfig(sign_filter="best")
 

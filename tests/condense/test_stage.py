@@ -32,7 +32,7 @@ def test_stage_writes_a_valid_signs_table(make_track, method):
         ],
         ignore_index=True,
     )
-    signs = condense(tracks, CondenseConfig(method=method, sign_filter="none"))
+    signs = condense(tracks, CondenseConfig(method=method, sign_filter="none")).table
     to_arrow(signs, SIGNS)  # raises if the schema is off
     assert list(signs.sign_id) == [3, 7]  # ordered by segment, then first frame
     assert list(signs.n_detections) == [1, 3]
@@ -46,7 +46,7 @@ def test_stage_writes_a_valid_signs_table(make_track, method):
 
 
 def test_empty_tracks_give_an_empty_signs_table():
-    signs = condense(empty_frame(TRACKS), CondenseConfig(method="mrf"))
+    signs = condense(empty_frame(TRACKS), CondenseConfig(method="mrf")).table
     assert signs.empty
     to_arrow(signs, SIGNS)
 
@@ -111,5 +111,5 @@ def test_detections_at_one_point_condense_to_that_point(lat, lon, cams, method):
             "track_id": 1,
         }
     )
-    sign = condense(df, CondenseConfig(method=method, sign_filter="none")).iloc[0]
+    sign = condense(df, CondenseConfig(method=method, sign_filter="none")).table.iloc[0]
     assert haversine_m(sign.lat, sign.lon, lat, lon) < 0.01

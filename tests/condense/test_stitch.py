@@ -45,7 +45,7 @@ def test_tracks_of_one_sign_that_never_share_a_frame_are_stitched(broken):
     assert set(ids[(ids.index >= 20) & (ids.index < 30)]) == {2}  # shares frame 1 with 1
     assert set(ids[(ids.index >= 30) & (ids.index < 40)]) == {3}  # another label
     assert set(ids[ids.index >= 40]) == {4}  # 30 m away
-    signs = condense(broken, CondenseConfig(stitch_radius_m=5.0, sign_filter="none"))
+    signs = condense(broken, CondenseConfig(stitch_radius_m=5.0, sign_filter="none")).table
     assert sorted(signs["sign_id"]) == [1, 2, 3, 4]
     assert int(signs.set_index("sign_id").loc[1, "n_detections"]) == 3 + 2
 
@@ -55,7 +55,7 @@ def test_stitching_is_on_by_default_and_off_at_radius_zero(broken):
     assert stitch_tracks(broken, CondenseConfig())[1] == 1
     assert stitch_tracks(broken, CondenseConfig(stitch_radius_m=0.0))[1] == 0
     assert stitch_tracks(broken, CondenseConfig(stitch_radius_m=0.5))[1] == 0  # 1 m apart
-    assert len(condense(broken, CondenseConfig(stitch_radius_m=0.0, sign_filter="none"))) == 5
+    assert len(condense(broken, CondenseConfig(stitch_radius_m=0.0, sign_filter="none")).table) == 5
 
 
 def test_a_chain_is_refused_when_the_joined_tracks_would_share_a_frame(make_track):
@@ -77,11 +77,11 @@ def test_doubtful_single_sightings_are_dropped(make_track):
         ]
     )  # fmt: skip
     cfg = CondenseConfig(sign_filter="count", min_detections=2, single_min_score=0.6)
-    assert sorted(condense(tracks, cfg)["sign_id"]) == [2, 3]
+    assert sorted(condense(tracks, cfg).table["sign_id"]) == [2, 3]
     strict = CondenseConfig(sign_filter="count", min_detections=2, single_min_score=1.0)
-    assert len(condense(tracks, strict)) == 1
-    assert len(condense(tracks, CondenseConfig(sign_filter="none"))) == 3  # the paper
-    assert condense(tracks.iloc[:1], cfg).empty  # every sign dropped: an empty table
+    assert len(condense(tracks, strict).table) == 1
+    assert len(condense(tracks, CondenseConfig(sign_filter="none")).table) == 3  # the paper
+    assert condense(tracks.iloc[:1], cfg).table.empty  # every sign dropped: an empty table
 
 
 @pytest.mark.parametrize(

@@ -39,7 +39,8 @@ def test_counts_and_ratios(signs, annotations):
         [("a", "s", "R1-1", 0, 0), ("b", "s", "R1-1", 0, 100), ("c", "s", "W1-1", 0, 200)]
     )
     pred = signs([(1, "s", "R1-1", 3, 4), (2, "s", "R2-1", 0, 106), (3, "s", "R1-1", 0, 400)])
-    m, matches = evaluate(pred, truth, EvaluateConfig(radius_m=15))
+    result = evaluate(pred, truth, EvaluateConfig(radius_m=15))
+    m, matches = result.summary, result.table
     assert (m["tp"], m["fp"], m["fn"]) == (2, 1, 1)
     assert m["precision"] == pytest.approx(2 / (2 + 1))
     assert m["recall"] == pytest.approx(2 / (2 + 1))
@@ -69,7 +70,8 @@ def test_optimal_matching_beats_greedy(signs, annotations):
     # matching pairs 1-B and 2-A.
     truth = annotations([("A", "s", "X", 0, 0), ("B", "s", "X", 0, 14)])
     pred = signs([(1, "s", "X", 0, 3), (2, "s", "X", 0, -10)])
-    m, matches = evaluate(pred, truth, EvaluateConfig(radius_m=15))
+    result = evaluate(pred, truth, EvaluateConfig(radius_m=15))
+    m, matches = result.summary, result.table
     assert m["tp"] == 2 and m["fp"] == 0 and m["fn"] == 0
     tp = matches[matches.outcome == "TP"]
     assert dict(zip(tp.pred_sign_id.astype(int), tp.truth_sign_id, strict=True)) == {1: "B", 2: "A"}
@@ -88,8 +90,9 @@ def test_optimal_matching_beats_greedy(signs, annotations):
 def test_match_class_requires_the_same_label(signs, annotations):
     truth = annotations([("a", "s", "R1-1", 0, 0)])
     pred = signs([(1, "s", "W1-1", 0, 2), (2, "s", "R1-1", 0, 10)])
-    agnostic, _ = evaluate(pred, truth, EvaluateConfig(radius_m=15))
-    strict, matches = evaluate(pred, truth, EvaluateConfig(radius_m=15, match_class=True))
+    agnostic = evaluate(pred, truth, EvaluateConfig(radius_m=15)).summary
+    result = evaluate(pred, truth, EvaluateConfig(radius_m=15, match_class=True))
+    strict, matches = result.summary, result.table
     assert agnostic["error_mean_m"] == pytest.approx(2, abs=1e-3)  # nearest, wrong class
     assert (strict["tp"], strict["fp"], strict["fn"]) == (1, 1, 0)
     assert strict["error_mean_m"] == pytest.approx(10, abs=1e-3)
@@ -100,15 +103,15 @@ def test_match_class_requires_the_same_label(signs, annotations):
 def test_radius_is_inclusive_and_exclusive_beyond(signs, annotations):
     truth = annotations([("a", "s", "X", 0, 0)])
     pred = signs([(1, "s", "X", 0, 15.001)])
-    assert evaluate(pred, truth, EvaluateConfig(radius_m=15))[0]["tp"] == 0
-    assert evaluate(pred, truth, EvaluateConfig(radius_m=15.01))[0]["tp"] == 1
+    assert evaluate(pred, truth, EvaluateConfig(radius_m=15)).summary["tp"] == 0
+    assert evaluate(pred, truth, EvaluateConfig(radius_m=15.01)).summary["tp"] == 1
 
 
 def test_segments_are_matched_apart(signs, annotations):
     # the same place in two segments: a prediction of segment b never matches truth of a
     truth = annotations([("a", "a", "X", 0, 0), ("b", "b", "X", 0, 0)])
     pred = signs([(1, "b", "X", 0, 1), (2, "b", "X", 0, 2)])
-    m, _ = evaluate(pred, truth)
+    m = evaluate(pred, truth).summary
     assert (m["tp"], m["fp"], m["fn"]) == (1, 1, 1)
     assert m["per_segment"]["a"]["fn"] == 1 and m["per_segment"]["a"]["precision"] is None
     assert m["per_segment"]["b"]["precision"] == pytest.approx(1 / 2)
@@ -117,18 +120,19 @@ def test_segments_are_matched_apart(signs, annotations):
 def test_segment_missing_in_truth_is_fp_and_named(signs, annotations):
     truth = annotations([("a", "a", "X", 0, 0)])
     pred = signs([(1, "a", "X", 0, 1), (2, "zz", "X", 0, 0)])
-    m, _ = evaluate(pred, truth)
+    m = evaluate(pred, truth).summary
     assert (m["tp"], m["fp"], m["fn"]) == (1, 1, 0)
     assert m["segments_missing_truth"] == ["zz"]
     # a segment that the survey covers but that holds no sign is not "missing"
-    m, _ = evaluate(pred, truth, truth_segments=["a", "zz", "empty"])
+    m = evaluate(pred, truth, truth_segments=["a", "zz", "empty"]).summary
     assert m["segments_missing_truth"] == []
     assert m["per_segment"]["empty"]["tp"] == 0 and m["n_segments"] == 3
 
 
 def test_empty_truth_is_a_clear_zero(signs):
     pred = signs([(1, "s", "X", 0, 0), (2, "s", "X", 0, 50)])
-    m, matches = evaluate(pred, empty_frame("annotations"))
+    result = evaluate(pred, empty_frame("annotations"))
+    m, matches = result.summary, result.table
     assert (m["tp"], m["fp"], m["fn"]) == (0, 2, 0)
     assert m["precision"] == 0 / (0 + 2)
     assert m["recall"] is None  # no truth sign: recall undefined
@@ -141,7 +145,8 @@ def test_empty_truth_is_a_clear_zero(signs):
 
 def test_empty_signs_are_all_fn(annotations):
     truth = annotations([("a", "s", "X", 0, 0), ("b", "s", "X", 0, 50)])
-    m, matches = evaluate(empty_frame("signs"), truth)
+    result = evaluate(empty_frame("signs"), truth)
+    m, matches = result.summary, result.table
     assert (m["tp"], m["fp"], m["fn"]) == (0, 0, 2)
     assert m["precision"] is None and m["recall"] == 0.0 and m["f1"] == 0.0
     assert list(matches.outcome) == ["FN", "FN"]
@@ -149,7 +154,8 @@ def test_empty_signs_are_all_fn(annotations):
 
 
 def test_nothing_at_all():
-    m, matches = evaluate(empty_frame("signs"), empty_frame("annotations"))
+    result = evaluate(empty_frame("signs"), empty_frame("annotations"))
+    m, matches = result.summary, result.table
     assert (m["tp"], m["fp"], m["fn"]) == (0, 0, 0)
     assert m["precision"] is None and m["recall"] is None and m["f1"] is None
     assert matches.empty
@@ -171,7 +177,7 @@ def test_bad_signs_table_is_a_schema_error(signs, annotations):
 
 def test_metrics_json_rounds_ratios_and_metres_but_keeps_counts(signs, annotations):
     truth = annotations([("a", "s", "X", 0, 0), ("b", "s", "X", 0, 100), ("c", "s", "X", 0, 200)])
-    m, _ = evaluate(signs([(1, "s", "X", 0, 1.23456789)]), truth)
+    m = evaluate(signs([(1, "s", "X", 0, 1.23456789)]), truth).summary
     data = json.loads(metrics_json(m))
     assert data["recall"] == round(1 / 3, 6)
     assert data["error_mean_m"] == round(m["error_mean_m"], 4)

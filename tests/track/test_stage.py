@@ -16,7 +16,8 @@ def geometric(**kw):
 
 
 def test_geometric_three_frames_two_tracks():
-    out, summary = track(two_signs(), geometric())
+    result = track(two_signs(), geometric())
+    out, summary = result.table, result.summary
     assert list(out["track_id"]) == [0, 1, 0, 1, 0, 1]
     assert summary.tracks == 2 and summary.frames == 3 and summary.segments == 1
     assert set(TRACKS.names) <= set(out.columns)
@@ -25,38 +26,38 @@ def test_geometric_three_frames_two_tracks():
 def test_missed_middle_frame_does_not_split():
     df = two_signs()
     df = df[~((df["frame"] == 1) & (df["label"] == "R1-1"))]  # A missed in frame 1
-    out, _ = track(df, geometric(max_gap=2))
+    out = track(df, geometric(max_gap=2)).table
     a = out[out["label"] == "R1-1"]["track_id"]
     assert a.nunique() == 1
     # the paper's consecutive-frame tracker (max_gap 0) splits it
-    out0, _ = track(df, geometric(max_gap=0))
+    out0 = track(df, geometric(max_gap=0)).table
     assert out0[out0["label"] == "R1-1"]["track_id"].nunique() == 2
 
 
 def test_track_waits_only_max_gap_frames():
     df = two_signs(frames=(0, 4))  # 3 missed frames between
-    out, _ = track(df, geometric(max_gap=2))
+    out = track(df, geometric(max_gap=2)).table
     assert out["track_id"].nunique() == 4
-    out, _ = track(df, geometric(max_gap=3))
+    out = track(df, geometric(max_gap=3)).table
     assert out["track_id"].nunique() == 2
 
 
 def test_cost_over_cutoff_splits():
     # the same sign class 30 m away in the next frame: 30 / 25 > 1 -> cost 1 > 0.7
     rows = [det_row(0, 0, 0.0, 5.0, 40.0), det_row(1, 1, 8.0, 5.0, 70.0)]
-    out, _ = track(frame_table(rows), geometric())
+    out = track(frame_table(rows), geometric()).table
     assert list(out["track_id"]) == [0, 1]
     # 15 m: cost 0.6 <= 0.7 joins; a cutoff of 0.5 splits it
     rows = [det_row(0, 0, 0.0, 5.0, 40.0), det_row(1, 1, 8.0, 5.0, 55.0)]
-    assert list(track(frame_table(rows), geometric())[0]["track_id"]) == [0, 0]
-    assert list(track(frame_table(rows), geometric(cutoff=0.5))[0]["track_id"]) == [0, 1]
+    assert list(track(frame_table(rows), geometric()).table["track_id"]) == [0, 0]
+    assert list(track(frame_table(rows), geometric(cutoff=0.5)).table["track_id"]) == [0, 1]
 
 
 def test_geometric_side_flip_splits():
     # same class, 3 m apart but on the other side of the camera: +0.5 and 3/25 -> 0.62; a
     # different class too -> 1.0 and the pair is split
     rows = [det_row(0, 0, 0.0, 1.5 + 0.0, 40.0, "R1-1"), det_row(1, 1, 8.0, -1.5, 40.0, "W1-1")]
-    out, _ = track(frame_table(rows), geometric())
+    out = track(frame_table(rows), geometric()).table
     assert list(out["track_id"]) == [0, 1]
 
 
@@ -66,12 +67,13 @@ def test_iou_baseline():
         det_row(1, 1, 8.0, 5.0, 40.0, box=(102, 100, 122, 120)),  # IoU 18*20/(22*20)=0.818
         det_row(2, 2, 16.0, 5.0, 40.0, box=(200, 100, 220, 120)),
     ]  # no overlap
-    out, _ = track(frame_table(rows), TrackConfig(method="iou"))
+    out = track(frame_table(rows), TrackConfig(method="iou")).table
     assert list(out["track_id"]) == [0, 0, 1]
 
 
 def test_empty_detections_give_empty_tracks():
-    out, summary = track(empty_frame("detections"), geometric())
+    result = track(empty_frame("detections"), geometric())
+    out, summary = result.table, result.summary
     assert len(out) == 0 and summary.tracks == 0
     assert list(out.columns[: len(TRACKS.names)]) == TRACKS.names
     assert out["track_id"].dtype == np.int64
@@ -79,7 +81,8 @@ def test_empty_detections_give_empty_tracks():
 
 def test_single_frame_segment():
     df = two_signs(frames=(0,))
-    out, summary = track(df, geometric())
+    result = track(df, geometric())
+    out, summary = result.table, result.summary
     assert list(out["track_id"]) == [0, 1] and summary.single_frame_segments == 1
 
 
@@ -88,7 +91,9 @@ def test_segments_are_tracked_apart():
     b = two_signs().assign(segment="t", detection_id=lambda d: d["detection_id"] + 100)
     import pandas as pd
 
-    out, summary = track(pd.concat([b, a], ignore_index=True), geometric())
+    result = track(pd.concat([b, a], ignore_index=True), geometric())
+
+    out, summary = result.table, result.summary
     assert summary.segments == 2 and out["track_id"].nunique() == 4
     assert out.groupby("track_id")["segment"].nunique().max() == 1
 
@@ -133,7 +138,8 @@ def test_learned_missing_image_is_counted_and_zero_crops_used():
         return np.full((200, 400, 3), 128, np.uint8)
 
     config = TrackConfig(cutoff=1.0)  # an untrained net: accept every pair
-    out, summary = track(two_signs(), config, load, tracker=LearnedTracker(config, net=_tiny_net()))
+    result = track(two_signs(), config, load, tracker=LearnedTracker(config, net=_tiny_net()))
+    out, summary = result.table, result.summary
     assert len(summary.skipped_images) == 1 and "000001.jpg" in summary.skipped_images[0]
     assert sorted(seen) == sorted(set(seen))  # each image read once
     assert len(out) == 6 and summary.tracks == 2
