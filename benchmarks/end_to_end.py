@@ -111,7 +111,7 @@ def main() -> None:
         all_dets = read_table(args.detections, "detections")
     else:
         low = DetectConfig(num_workers=0, score_threshold=0.05)
-        all_dets = detect(survey.frames, survey.roots, model, low).detections
+        all_dets = detect(survey.frames, survey.roots, model, low).table
         if args.save_detections is not None:
             write_table(all_dets, args.save_detections, "detections")
     t_detect = time.perf_counter() - t0

@@ -64,7 +64,7 @@ def score_set(path: Path, model, split_info, held_out_only: bool, cut: float, ca
             model,
             DetectConfig(score_threshold=0.05, boxes_only=True, num_workers=0),
         )
-        dets = res.detections
+        dets = res.table
         if out is not None:
             out.parent.mkdir(parents=True, exist_ok=True)
             write_table(dets, out, "detections", metadata={"stage": "benchmark"})

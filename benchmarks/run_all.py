@@ -26,6 +26,20 @@ COMMANDS = [
     [sys.executable, "-m", "benchmarks.bench_classifier", "--threads", "1"],
     [sys.executable, "benchmarks/bench_track.py"],
     [sys.executable, "-m", "benchmarks.detect_memory", "--frames", "10", "40"],
+    [sys.executable, "-m", "benchmarks.detect_profile", "--threads", "1"],
+    [
+        sys.executable,
+        "-m",
+        "benchmarks.detect_runtime",
+        "--threads",
+        "1",
+        "--runtimes",
+        "torch",
+        "onnx",
+        "openvino",
+        "onnx-int8",
+    ],
+    [sys.executable, "-m", "benchmarks.detect_int8", "--threads", "1"],
     [sys.executable, "-m", "benchmarks.end_to_end", "--world", "data/test"],
 ]
 

@@ -20,34 +20,22 @@ def inherited(upstream: dict | None) -> dict:
     return {k: v for k, v in (upstream or {}).items() if k not in _OWN}
 
 
-def detect_metadata(
-    roots: dict, model_dir, model_path, model_sha256: str, config, result, skipped
-) -> dict:
-    """``roots``: segment -> folder; ``model_dir`` as given (None: the shipped default);
-    ``config``: the :class:`~signhunter.detect.config.DetectConfig`; ``result``: the
-    :class:`~signhunter.detect.stage.DetectResult`; ``skipped``: every skipped image as
-    ``(path, reason)`` (:func:`skipped_images`)."""
+def detect_metadata(roots: dict, model_path, model_sha256: str, config, summary) -> dict:
+    """``roots``: segment -> folder; ``model_path``: the model folder used (None: the shipped
+    default); ``config``: the :class:`~signhunter.detect.config.DetectConfig`; ``summary``: the
+    :class:`~signhunter.detect.stage.DetectSummary` (the offsets used, every skipped image)."""
     return {
         "stage": "detect",
         "segments": {name: str(Path(root).resolve()) for name, root in roots.items()},
-        "model": str(Path(model_path).resolve()) if model_dir is not None else "shipped default",
+        "model": str(Path(model_path).resolve()) if model_path is not None else "shipped default",
         "model_sha256": model_sha256,
         "transform": config.transform,
-        "offsets": result.offsets,
+        "offsets": summary.offsets,
         "score_threshold": config.score_threshold,
         "boxes_only": config.boxes_only,
-        "skipped_images": [p for p, _ in skipped],
+        "runtime": config.runtime,
+        "skipped_images": [p for p, _ in summary.skipped],
     }
-
-
-def skipped_images(problems, result) -> list[tuple[str, str]]:
-    """Every image a detect pass did not look at, ``(path, reason)``: the frames the reader
-    skipped (a zero-byte or undecodable file, an XML without image, ...) and those the
-    detector could not read."""
-    from signhunter.io.problems import SKIPS_FRAME
-
-    read = [(str(p.path), p.message) for p in problems if p.skips == SKIPS_FRAME]
-    return read + list(result.skipped)
 
 
 def track_metadata(upstream: dict | None, config) -> dict:

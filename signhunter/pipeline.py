@@ -23,10 +23,6 @@ from pathlib import Path
 from signhunter.condense.config import CondenseConfig
 from signhunter.detect.config import DetectConfig
 from signhunter.evaluate.config import EvaluateConfig
-from signhunter.metadata import (
-    detect_metadata,
-    skipped_images,
-)
 from signhunter.report.config import ReportConfig
 from signhunter.track.config import TrackConfig
 
@@ -92,15 +88,15 @@ def run_pipeline(
 
 def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> RunSummary:
     from signhunter.condense.stage import condense
-    from signhunter.detect.stage import detect, remove_work_dir
-    from signhunter.detect.weights import load_model, model_fingerprint
+    from signhunter.detect.stage import detect_survey, remove_work_dir
+    from signhunter.detect.weights import model_info
     from signhunter.errors import InputError
     from signhunter.evaluate.metrics import metrics_json
     from signhunter.evaluate.stage import evaluate
     from signhunter.io.segments import find_segments, read_survey
     from signhunter.report.data import load_run
     from signhunter.report.html import build_report
-    from signhunter.tables import atomic_write_text, write_table
+    from signhunter.tables import atomic_write_text
     from signhunter.track.stage import track
 
     report = progress or (lambda stage, done, total, info: None)
@@ -116,6 +112,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
             "geotagged frames: detect --boxes-only finds boxes without them",
             box_only[0].path,
         )
+    model_info(config.detector_dir)  # a bad model folder fails before any work
     survey = read_survey(sources)
     summary.segments, summary.frames = len(survey.segments), len(survey.frames)
     summary.problems = len(survey.problems)
@@ -124,27 +121,17 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
 
     # --- detect (resumable: finished parts survive an interrupted run)
     t0 = clock()
-    model, info = load_model(config.detector_dir, device=config.detect.device)
-    weights_sha = model_fingerprint(info.path)  # detector (+ its crop classifier)
     work = run_dir / ".detections.parquet.parts"
-    result = detect(
-        survey.frames,
-        survey.roots,
-        model,
+    detected = detect_survey(
+        survey,
+        config.detector_dir,
         config.detect,
         work_dir=work,
-        model_id=weights_sha,
-        on_chunk=lambda done, total, n: report("detect", done, total, f"{n} detections"),
+        progress=lambda done, total, info="": report("detect", done, total, info),
     )
-    detections = result.detections
-    skipped = skipped_images(survey.problems, result)
-    summary.detections, summary.skipped_images = len(detections), skipped
-    meta = detect_metadata(
-        survey.roots, config.detector_dir, info.path, weights_sha, config.detect, result, skipped
-    )
-    summary.files.append(
-        write_table(detections, run_dir / "detections.parquet", "detections", meta)
-    )
+    detections, meta = detected.table, detected.metadata
+    summary.detections, summary.skipped_images = len(detections), detected.summary.skipped
+    summary.files.append(detected.write(run_dir / "detections.parquet"))
     remove_work_dir(work)
     summary.seconds["detect"] = clock() - t0
 

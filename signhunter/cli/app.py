@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "inspect_cmd",
     "synth_cmd",
     "draw_cmd",
+    "frames_cmd",
     "detect_cmd",
     "track_cmd",
     "condense_cmd",
@@ -26,6 +27,7 @@ COMMAND_MODULES = (
     "report_cmd",
     "run_cmd",
     "evaluate_detector_cmd",
+    "export_model_cmd",
     "train_cmd",
 )
 

@@ -9,10 +9,17 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
-from signhunter.cli.options import device_option, threads_option
+from signhunter.cli.options import (
+    device_option,
+    every_m_option,
+    every_s_option,
+    frames_dir_option,
+    threads_option,
+    time_offset_option,
+    track_option,
+)
 from signhunter.detect.config import DetectConfig
 from signhunter.locks import output_lock
-from signhunter.metadata import detect_metadata, skipped_images
 
 MAX_LISTED = 10
 _D = DetectConfig()
@@ -34,8 +41,9 @@ def work_dir_for(out: str) -> Path | None:
 def detect_command(
     paths: list[Path] = typer.Argument(
         ...,
-        help="Segment folders (ARTS v2 or geotagged JPEGs), or folders holding them; with "
-        "--boxes-only also photographs without GPS (a box-only set).",
+        help="Segment folders (ARTS v2 or geotagged JPEGs), frames tables, videos (with their "
+        "GPS track), or folders holding them; with --boxes-only also photographs without GPS "
+        "(a box-only set).",
         show_default=False,
     ),
     output: str | None = typer.Option(
@@ -78,15 +86,27 @@ def detect_command(
         help="Boxes, classes and scores only, with null offsets and positions: for photographs "
         "without GPS (COCO, YOLO, VOC, GTSDB sets, plain photos).",
     ),
+    runtime: str = typer.Option(
+        _D.runtime,
+        "--runtime",
+        help="What runs the network's dense part: torch, onnx, openvino or onnx-int8 (pip "
+        "install 'signhunter[runtime]'; the export of signhunter export-model, else one made "
+        "once into the cache).",
+    ),
+    track: Path | None = track_option(),
+    frames_dir: Path | None = frames_dir_option(),
+    every_s: float | None = every_s_option(),
+    every_m: float | None = every_m_option(),
+    time_offset: float = time_offset_option(),
 ) -> None:
     """Detect traffic signs in every frame: box, class, score, camera-frame offset and GPS."""
     from rich.markup import escape
 
-    from signhunter.detect.stage import remove_work_dir
-    from signhunter.detect.weights import load_model
+    from signhunter.detect.stage import detect_survey, remove_work_dir
+    from signhunter.detect.weights import model_info
     from signhunter.errors import InputError
     from signhunter.io.segments import find_segments, read_survey
-    from signhunter.tables import resolve_output, write_table
+    from signhunter.tables import resolve_output
 
     console = stderr_console()
     out = resolve_output(output, "detections")
@@ -100,11 +120,15 @@ def detect_command(
         device=device,
         threads=threads,
         boxes_only=boxes_only,
+        runtime=runtime,
     ).validate()
     if threads:
         import torch
 
         torch.set_num_threads(threads)
+    from signhunter.cli.frames_cmd import sample_videos
+
+    paths = sample_videos(paths, track, frames_dir, every_s, every_m, time_offset)
     sources = find_segments(paths)
     if not boxes_only and any(s.box_only for s in sources):
         first = next(s for s in sources if s.box_only)
@@ -113,7 +137,7 @@ def detect_command(
             "without positions",
             first.path,
         )
-    model, info = load_model(model_dir, device=device)
+    model_info(model_dir)  # a bad model folder fails before any work
     survey = read_survey(sources, keep_unplaced=boxes_only)
     empty = [p for p in survey.problems if p.kind == "empty-segment"]
     for p in empty:
@@ -121,53 +145,38 @@ def detect_command(
     if len(survey.frames) == 0:
         raise InputError("no usable frame in any segment", ", ".join(str(p) for p in paths))
     work = work_dir_for(out)
+
+    def exported(path):
+        console.print(f"exported the dense part for --runtime {config.runtime} -> {path} (once)")
+
     with output_lock(out) if work is not None else nullcontext():
-        result, weights_sha, seconds = _detect_locked(
-            survey, model, info, config, work, resume, console
-        )
-        skipped = skipped_images(survey.problems, result)
-        metadata = detect_metadata(
-            survey.roots, model_dir, info.path, weights_sha, config, result, skipped
-        )
-        where = write_table(result.detections, out, "detections", metadata=metadata)
+        if work is not None and not resume:
+            remove_work_dir(work)
+        t0 = time.perf_counter()
+        with progress(console) as bar:
+            task = bar.add_task("detecting", total=len(survey.frames), info="")
+            result = detect_survey(
+                survey,
+                model_dir,
+                config,
+                work_dir=work,
+                progress=lambda d, t, info="": bar.update(task, completed=d, info=info),
+                on_export=exported,
+            )
+        seconds = time.perf_counter() - t0
+        where = result.write(out)
         if work is not None:
             remove_work_dir(work)
-    _summary(console, result, skipped, boxes_only, seconds, where)
+    _summary(console, result.summary, boxes_only, seconds, where)
 
 
-def _detect_locked(survey, model, info, config, work, resume, console):
-    """The detect pass under the output's lock: ``(result, model fingerprint, seconds)``."""
-    from signhunter.detect.stage import detect, remove_work_dir
-    from signhunter.detect.weights import model_fingerprint
-
-    if work is not None and not resume:
-        remove_work_dir(work)
-    weights_sha = model_fingerprint(info.path)  # detector (+ its crop classifier)
-    t0 = time.perf_counter()
-    with progress(console) as bar:
-        task = bar.add_task("detecting", total=len(survey.frames), info="")
-
-        def advance(done, total, n_det):
-            bar.update(task, completed=done, info=f"{n_det} detections")
-
-        result = detect(
-            survey.frames,
-            survey.roots,
-            model,
-            config,
-            work_dir=work,
-            model_id=weights_sha,
-            on_chunk=advance,
-        )
-    return result, weights_sha, time.perf_counter() - t0
-
-
-def _summary(console, result, skipped, boxes_only, seconds, where) -> None:
+def _summary(console, result, boxes_only, seconds, where) -> None:
     from rich.markup import escape
 
-    rate = result.n_frames / seconds if seconds > 0 else float("inf")
+    skipped = result.skipped
+    rate = result.frames / seconds if seconds > 0 else float("inf")
     console.print(
-        f"{result.n_frames} frames, {len(result.detections)} detections "
+        f"{result.frames} frames, {result.detections} detections "
         + (
             "(boxes only: no offsets, no positions), "
             if boxes_only

@@ -7,6 +7,13 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.options import (
+    every_m_option,
+    every_s_option,
+    frames_dir_option,
+    time_offset_option,
+    track_option,
+)
 from signhunter.errors import ConfigError
 
 MAX_LISTED = 20  # bad files named one by one before "and N more"
@@ -20,7 +27,8 @@ def register(app: typer.Typer) -> None:
 def inspect_command(
     paths: list[Path] = typer.Argument(
         ...,
-        help="Segment folders (ARTS v2 or geotagged JPEGs), or folders holding them.",
+        help="Segment folders (ARTS v2 or geotagged JPEGs), frames tables, videos (with their "
+        "GPS track), or folders holding them.",
         show_default=False,
     ),
     frames: str | None = typer.Option(
@@ -33,6 +41,11 @@ def inspect_command(
         False, "--verify", help="Decode every image fully to find corrupt ones (slower)."
     ),
     strict: bool = typer.Option(False, "--strict", help="Exit 1 when any problem is found."),
+    track: Path | None = track_option(),
+    frames_dir: Path | None = frames_dir_option(),
+    every_s: float | None = every_s_option(),
+    every_m: float | None = every_m_option(),
+    time_offset: float = time_offset_option(),
 ) -> None:
     """Check a survey before a long [bold]detect[/]: counts, classes, GPS extent, frame
     spacing and every bad file by name. Optionally write the frames and annotations tables."""
@@ -43,6 +56,9 @@ def inspect_command(
     if frames == "-" and annotations == "-":
         raise ConfigError("--frames and --annotations cannot both write to standard output")
     console = stderr_console()
+    from signhunter.cli.frames_cmd import sample_videos
+
+    paths = sample_videos(paths, track, frames_dir, every_s, every_m, time_offset)
     sources = find_segments(paths)  # fails fast, with one line, on a bad path
     with progress(console, transient=True) as bar:
         task = bar.add_task("reading segments", total=len(sources), info="")

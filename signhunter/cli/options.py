@@ -105,3 +105,56 @@ def threads_option(default: int | None):
 
 def device_option(default: str):
     return typer.Option(default, "--device", callback=_check_device, help="cpu, cuda or cuda:N.")
+
+
+# --------------------------------------------------------------------------- video input
+# `frames`, and `detect` / `inspect` / `run` given a video: the same options, one panel
+
+VIDEO_PANEL = "Video input (a video among the paths)"
+
+
+def track_option():
+    return typer.Option(
+        None,
+        "--track",
+        help="The video's GPS track: GPX, NMEA (RMC/GGA) or CSV (time, lat, lon[, heading]); "
+        "default: VIDEO.gpx / .nmea / .csv beside the video.",
+        rich_help_panel=VIDEO_PANEL,
+    )
+
+
+def frames_dir_option():
+    return typer.Option(
+        None,
+        "--frames-dir",
+        help="Where the video's sampled frames go (reused while the video, track and sampling "
+        "are unchanged); default: VIDEO.frames/ beside the video.",
+        rich_help_panel=VIDEO_PANEL,
+    )
+
+
+def every_s_option():
+    return typer.Option(
+        None,
+        "--every-s",
+        help="Sample a frame every this many seconds of video (default 1, the paper's rate).",
+        rich_help_panel=VIDEO_PANEL,
+    )
+
+
+def every_m_option():
+    return typer.Option(
+        None,
+        "--every-m",
+        help="Sample a frame every this many metres of travel instead.",
+        rich_help_panel=VIDEO_PANEL,
+    )
+
+
+def time_offset_option():
+    return typer.Option(
+        0.0,
+        "--time-offset",
+        help="Seconds added to the video's clock to match the GPS (camera clock off).",
+        rich_help_panel=VIDEO_PANEL,
+    )

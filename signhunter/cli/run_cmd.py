@@ -11,8 +11,13 @@ from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import (
     condense_method_option,
     device_option,
+    every_m_option,
+    every_s_option,
+    frames_dir_option,
     sign_filter_option,
     threads_option,
+    time_offset_option,
+    track_option,
     tracker_option,
 )
 from signhunter.pipeline import RunConfig
@@ -28,7 +33,8 @@ def register(app: typer.Typer) -> None:
 def run_command(
     paths: list[Path] = typer.Argument(
         ...,
-        help="Segment folders (ARTS v2 or geotagged JPEGs), or folders holding them.",
+        help="Segment folders (ARTS v2 or geotagged JPEGs), frames tables, videos (with their "
+        "GPS track), or folders holding them.",
         show_default=False,
     ),
     output: Path = typer.Option(
@@ -68,6 +74,11 @@ def run_command(
     ),
     device: str = device_option(_D.detect.device),
     threads: int | None = threads_option(None),
+    track: Path | None = track_option(),
+    frames_dir: Path | None = frames_dir_option(),
+    every_s: float | None = every_s_option(),
+    every_m: float | None = every_m_option(),
+    time_offset: float = time_offset_option(),
 ) -> None:
     """Detect, track, condense and, where the data carries truth, evaluate and report.
 
@@ -100,6 +111,9 @@ def run_command(
         import torch
 
         torch.set_num_threads(threads)
+    from signhunter.cli.frames_cmd import sample_videos
+
+    paths = sample_videos(paths, track, frames_dir, every_s, every_m, time_offset)
     console = stderr_console()
     with progress(console) as bar:
         tasks: dict[str, int] = {}

@@ -103,9 +103,9 @@ def register_train(train_app: typer.Typer) -> None:
                     survey.frames,
                     survey.roots,
                     model,
-                    on_chunk=lambda d, t, n: bar.update(task, completed=d),
+                    progress=lambda d, t, info="": bar.update(task, completed=d),
                 )
-            noise = measure_noise(ann, result.detections, noise_iou)
+            noise = measure_noise(ann, result.table, noise_iou)
         else:
             noise = default_noise()
         s = noise.summary()

@@ -220,6 +220,9 @@ class DetectConfig:
     threads: int | None = None
     # photographs without a camera pose: boxes, labels and scores; offsets and positions null
     boxes_only: bool = False
+    # what runs the dense part (backbone, FPN, heads): torch, onnx, openvino or onnx-int8
+    # (signhunter.detect.runtime); anchors, NMS, the classifier and the offsets stay in torch
+    runtime: str = "torch"
 
     def __post_init__(self) -> None:  # checked on construction, as every stage's config
         self.validate()
@@ -232,6 +235,9 @@ class DetectConfig:
 
         if self.offsets not in OFFSET_SOURCES:
             raise unknown_name("offset source", self.offsets, OFFSET_SOURCES)
+        from signhunter.detect.runtime import runtime_by_name
+
+        runtime_by_name(self.runtime)
         if not 0.0 <= self.score_threshold <= 1.0:
             raise ConfigError(f"score threshold {self.score_threshold}: expected 0 to 1")
         if self.batch_size < 1 or self.chunk_frames < 1 or self.num_workers < 0:

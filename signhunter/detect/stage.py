@@ -45,6 +45,9 @@ from signhunter import tables
 from signhunter.detect import ranging
 from signhunter.detect.config import DetectConfig
 from signhunter.errors import InputError, WorkStopped
+from signhunter.io.problems import SKIPS_FRAME
+from signhunter.metadata import detect_metadata
+from signhunter.stages import Progress, StageResult
 
 MANIFEST = "manifest.json"
 # the part files' format (2: sign_score, offsets from the range model; 3: file signatures)
@@ -53,15 +56,16 @@ _PART_COLUMNS = [c for c in tables.DETECTIONS.names if c not in ("detection_id",
 CLASSIFIER_COLUMNS = ["det_score", "class_score", "sign_score"]  # extra columns, two-stage
 
 
-@dataclass
-class DetectResult:
-    """The detections table and what happened on the way."""
+@dataclass(frozen=True)
+class DetectSummary:
+    """What a detect pass did (its table is the :class:`~signhunter.stages.StageResult`'s)."""
 
-    detections: pd.DataFrame
-    n_frames: int
+    frames: int
+    detections: int
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (image path, reason)
     reused_chunks: int = 0
-    offsets: str = "network"  # where the offsets came from: network, size or fused (ranging)
+    offsets: str = "network"  # where the offsets came from: network, size, fused or none
+    runtime: str = "torch"  # what ran the dense part (signhunter.detect.runtime)
 
 
 class FrameImages:
@@ -269,6 +273,41 @@ def finish(
     return tables.to_pandas(tables.to_arrow(df[tables.DETECTIONS.names + extras], "detections"))
 
 
+def detect_survey(
+    survey,
+    model_dir: str | Path | None = None,
+    config: DetectConfig = DetectConfig(),
+    work_dir: Path | None = None,
+    progress: Progress | None = None,
+    on_export: Callable[[Path], None] | None = None,
+) -> StageResult[DetectSummary]:
+    """The ``detect`` stage over a read survey (:func:`~signhunter.io.segments.read_survey`):
+    the model folder ``model_dir`` loaded (None: the shipped default) with the runtime
+    ``config.runtime`` names, every frame detected (:func:`detect`), and the images the reader
+    skipped counted with those the detector could not decode. ``on_export(path)`` is told when
+    a runtime's export is made."""
+    from signhunter.detect.runtime import load_runtime
+    from signhunter.detect.weights import load_model, model_fingerprint
+
+    model, info = load_model(model_dir, device=config.device)
+    dense = load_runtime(
+        config.runtime, model, info.path, config.threads, config.device, on_export=on_export
+    )
+    read_skipped = [(str(p.path), p.message) for p in survey.problems if p.skips == SKIPS_FRAME]
+    return detect(
+        survey.frames,
+        survey.roots,
+        model,
+        config,
+        work_dir=work_dir,
+        model_id=model_fingerprint(info.path),  # detector (+ its classifier and size prior)
+        progress=progress,
+        dense=dense,
+        model_path=None if model_dir is None else info.path,
+        read_skipped=read_skipped,
+    )
+
+
 def detect(
     frames: pd.DataFrame,
     roots: dict[str, Path],
@@ -276,16 +315,19 @@ def detect(
     config: DetectConfig = DetectConfig(),
     work_dir: Path | None = None,
     model_id: str = "",
-    on_chunk: Callable[[int, int, int], None] | None = None,
+    progress: Progress | None = None,
     dense=None,
-) -> DetectResult:
+    model_path: str | Path | None = None,
+    read_skipped=(),
+) -> StageResult[DetectSummary]:
     """Detect signs in every frame; see the module docstring for the contract.
 
+    ``progress(frames_done, frames_total, "N detections")`` is called after each chunk.
     ``dense``: what runs the dense part (a runtime of :mod:`signhunter.detect.runtime`, the one
-    ``config.runtime`` names); None: the model's own forward.
-
-    ``on_chunk(frames_done, frames_total, detections_so_far)`` is called after each chunk (the
-    progress bar). Raises nothing for an unreadable image: it is listed in ``skipped``.
+    ``config.runtime`` names); None: the model's own forward. ``model_path`` (None: the shipped
+    default) and ``model_id`` (its fingerprint) are recorded in the table's metadata;
+    ``read_skipped`` (the images a reader skipped, ``(path, reason)``) join those that fail to
+    decode here in the summary's ``skipped``. Raises nothing for an unreadable image.
     """
     import torch
     from torch.utils.data import DataLoader
@@ -328,8 +370,8 @@ def detect(
     reused = len(results)
     done_frames = sum(len(chunks[c]) for c in results)
     total_dets = sum(len(results[c][0]) for c in results)
-    if on_chunk is not None and reused:
-        on_chunk(done_frames, n, total_dets)
+    if progress is not None and reused:
+        progress(done_frames, n, f"{total_dets} detections")
 
     pending = [c for c in range(len(chunks)) if c not in results]
     batches, batch_chunk = [], []
@@ -384,8 +426,8 @@ def detect(
                         _save_part(work_dir, c, part, cur_skipped, [paths[i] for i in chunks[c]])
                     done_frames += len(chunks[c])
                     total_dets += len(part)
-                    if on_chunk is not None:
-                        on_chunk(done_frames, n, total_dets)
+                    if progress is not None:
+                        progress(done_frames, n, f"{total_dets} detections")
         except RuntimeError as err:
             if "DataLoader worker" not in str(err):
                 raise
@@ -401,7 +443,16 @@ def detect(
     parts = pd.concat(ordered, ignore_index=True) if ordered else pd.DataFrame()
     skipped = [s for c in range(len(chunks)) for s in results[c][1]]
     table = finish(parts, config.transform, two_stage, config.boxes_only)
-    return DetectResult(table, n, skipped, reused, "none" if config.boxes_only else source)
+    summary = DetectSummary(
+        frames=n,
+        detections=len(table),
+        skipped=list(read_skipped) + skipped,
+        reused_chunks=reused,
+        offsets="none" if config.boxes_only else source,
+        runtime=getattr(dense, "name", "torch"),
+    )
+    meta = detect_metadata(roots, model_path, model_id, config, summary)
+    return StageResult("detect", table, summary, meta)
 
 
 def remove_work_dir(work_dir: Path) -> None:

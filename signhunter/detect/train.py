@@ -306,4 +306,4 @@ def evaluate_on(model, frames, annotations, roots, segments, tc: TrainConfig) ->
     ann = annotations[
         [k in keys for k in zip(annotations["segment"], annotations["image"], strict=False)]
     ]
-    return evaluate_detections(res.detections, ann, f)
+    return evaluate_detections(res.table, ann, f)

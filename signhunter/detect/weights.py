@@ -123,11 +123,9 @@ def model_fingerprint(model_dir: str | Path | None = None) -> str:
     return h.hexdigest()
 
 
-def load_detector(model_dir: str | Path | None = None):
-    """``(GPSRetinaNet in eval mode, ModelInfo)``: the folder's detector alone (training
-    checkpoints, and the first part of :func:`load_model`)."""
-    from signhunter.detect.model import GPSRetinaNet
-
+def model_info(model_dir: str | Path | None = None) -> ModelInfo:
+    """:func:`read_info` of ``model_dir`` (None: the shipped default, with a message saying how
+    to train one where an installation has none): the cheap check before any work."""
     path = Path(model_dir) if model_dir is not None else default_model_dir()
     if model_dir is None and not (path / WEIGHTS_FILE).is_file():
         raise ModelError(
@@ -135,8 +133,16 @@ def load_detector(model_dir: str | Path | None = None):
             "`signhunter train detector` and pass --model",
             path,
         )
-    info = read_info(path)
-    model = load_weights(GPSRetinaNet(info.config), path / WEIGHTS_FILE, "weights")
+    return read_info(path)
+
+
+def load_detector(model_dir: str | Path | None = None):
+    """``(GPSRetinaNet in eval mode, ModelInfo)``: the folder's detector alone (training
+    checkpoints, and the first part of :func:`load_model`)."""
+    from signhunter.detect.model import GPSRetinaNet
+
+    info = model_info(model_dir)
+    model = load_weights(GPSRetinaNet(info.config), Path(info.path) / WEIGHTS_FILE, "weights")
     return model.eval(), info
 
 

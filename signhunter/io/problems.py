@@ -51,4 +51,6 @@ KINDS = {
     "duplicate-stem": "two images with the same file stem",
     "duplicate-xml": "two different annotation files for one frame",
     "empty-segment": "a segment with no usable frame",
+    "bad-row": "a frames-table row with a missing value, or a time that cannot be read",
+    "cut-video": "a video cut off mid-file: its frames up to the cut were sampled",
 }

@@ -4,6 +4,9 @@ A segment is one of:
 
 - ``arts``: a folder with ``Annotations/`` and/or ``JPEGImages/`` (:mod:`.arts`);
 - ``exif``: a folder with ``*.jpg``/``*.jpeg`` files directly inside (:mod:`.exif`);
+- ``frames``: a frames table (``image, lat, lon, heading[, time]``): a ``*.csv`` or
+  ``*.parquet`` file given as a path, or a folder holding ``frames.parquet`` / ``frames.csv``
+  (:mod:`.frames_table`; ``signhunter frames`` writes one from a video and its GPS track);
 - box-only sets, photographs with boxes and no GPS (:mod:`.boxsets`): ``gtsdb`` (a ``gt.txt``
   beside the images, :mod:`.gtsdb`), ``yolo`` (a ``data.yaml``, :mod:`.yolo`), ``coco`` (a COCO
   JSON, or the ``.json`` file itself given as a path, :mod:`.coco`) and ``voc`` (Pascal VOC:
@@ -29,6 +32,7 @@ from signhunter.errors import InputError
 from signhunter.io.arts import ANNOTATIONS_DIR, IMAGES_DIR, read_arts_segment
 from signhunter.io.coco import coco_file, read_coco_segment
 from signhunter.io.exif import read_exif_segment
+from signhunter.io.frames_table import is_table_file, read_frames_table_segment, table_file
 from signhunter.io.gtsdb import is_gtsdb, read_gtsdb_segment
 from signhunter.io.images import JPEG_SUFFIXES, is_image_name
 from signhunter.io.naming import natural_key
@@ -38,11 +42,14 @@ from signhunter.io.voc import is_voc, read_voc_segment
 from signhunter.io.yolo import is_yolo, read_yolo_segment
 
 BOX_ONLY_KINDS = ("gtsdb", "yolo", "coco", "voc")  # photographs with boxes and no GPS
-KINDS = ("arts", "exif", *BOX_ONLY_KINDS)
+KINDS = ("arts", "exif", "frames", *BOX_ONLY_KINDS)
 EXPECTED = (
     "expected ARTS segment folders (Annotations/ and JPEGImages/), folders of geotagged "
-    ".jpg photos, or a box-only set (GTSDB gt.txt, YOLO data.yaml, COCO JSON, Pascal VOC)"
+    ".jpg photos, a frames table (frames.csv / frames.parquet), or a box-only set (GTSDB "
+    "gt.txt, YOLO data.yaml, COCO JSON, Pascal VOC)"
 )
+VIDEO_SUFFIXES = (".mp4", ".mov", ".m4v", ".mkv", ".avi")
+SIDECAR_SUFFIX = ".frames"  # a video's frames folder, drive.frames/: segment ``drive``
 
 
 @dataclass(frozen=True)
@@ -57,9 +64,16 @@ class SegmentSource:
     def box_only(self) -> bool:
         return self.kind in BOX_ONLY_KINDS
 
+    @property
+    def root(self) -> Path:
+        """The folder the segment's image paths are relative to (a file's folder)."""
+        return self.path.parent if self.path.is_file() else self.path
+
 
 def segment_kind(folder: Path) -> str | None:
     """One of :data:`KINDS`, or None for a folder that is not a segment."""
+    if table_file(folder) is not None:
+        return "frames"
     if is_gtsdb(folder):
         return "gtsdb"
     if is_yolo(folder):
@@ -114,6 +128,19 @@ def find_segments(paths: Iterable[str | Path]) -> list[SegmentSource]:
                 seen.add(key)
                 found.append((given, (given.stem,), "coco"))
             continue
+        if is_table_file(given):  # a frames table given directly
+            key = given.resolve()
+            if key not in seen:
+                seen.add(key)
+                found.append((given, (given.stem,), "frames"))
+            continue
+        if given.is_file() and given.suffix.lower() in VIDEO_SUFFIXES:
+            raise InputError(
+                "a video: give its GPS track (--track, or a .gpx/.nmea/.csv of the same name "
+                "beside it) to a command that samples videos (detect, inspect, run), or sample "
+                "it first with signhunter frames VIDEO --track TRACK",
+                given,
+            )
         if not given.is_dir():
             raise InputError(f"is a file; {EXPECTED}", given)
         segs = _walk(given)
@@ -126,6 +153,8 @@ def find_segments(paths: Iterable[str | Path]) -> list[SegmentSource]:
                 continue
             seen.add(key)
             parts = rel if rel else (Path(os.path.abspath(given)).name or str(given),)
+            if kind == "frames" and len(parts[-1]) > len(SIDECAR_SUFFIX):
+                parts = (*parts[:-1], parts[-1].removesuffix(SIDECAR_SUFFIX))
             found.append((folder, parts, kind))
     names = _unique_names([(folder, parts) for folder, parts, _ in found])
     return [
@@ -172,6 +201,7 @@ class Survey:
 READERS: dict[str, Callable] = {
     "arts": read_arts_segment,
     "exif": read_exif_segment,
+    "frames": read_frames_table_segment,
     "gtsdb": read_gtsdb_segment,
     "yolo": read_yolo_segment,
     "coco": read_coco_segment,
@@ -219,8 +249,8 @@ def read_survey(
             progress(source, i + 1, len(sources))
     return Survey(
         segments=sources,
-        # a COCO file given directly: its images are relative to the file's folder
-        roots={s.name: s.path.parent if s.path.is_file() else s.path for s in sources},
+        # a COCO file or frames table given directly: its images are relative to its folder
+        roots={s.name: s.root for s in sources},
         frames=concat(frames, FRAMES_READ),
         annotations=concat(annotations, ANNOTATIONS_READ),
         problems=problems,
@@ -251,7 +281,7 @@ class SegmentFolders:
     def _under_data(self) -> dict[str, Path]:
         if self._found is None:
             try:
-                self._found = {s.name: Path(s.path) for s in find_segments([self.data])}
+                self._found = {s.name: s.root for s in find_segments([self.data])}
             except InputError:
                 self._found = {}
         return self._found

@@ -231,7 +231,7 @@ def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(t
     }
     frames = survey.frames.iloc[:4]
     cfg = DetectConfig(score_threshold=0.0, num_workers=0, chunk_frames=2)  # random weights
-    df = detect(frames, survey.roots, model, cfg).detections
+    df = detect(frames, survey.roots, model, cfg).table
     assert len(df) > 0 and set(df["label"]) <= set(world_mod.CLASSES)
     sign = df["det_score"] * df["sign_score"]
     assert np.allclose(df["score"], sign * df["class_score"], rtol=1e-5)
@@ -239,7 +239,7 @@ def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(t
     assert (df["sign_score"] > 0).all() and (df["sign_score"] < 1).all()  # it has a background
     # the threshold cuts "a sign is here" (detector x classifier's sign), not the product
     cut = float(np.median(sign))
-    kept = detect(frames, survey.roots, model, replace(cfg, score_threshold=cut)).detections
+    kept = detect(frames, survey.roots, model, replace(cfg, score_threshold=cut)).table
     kept_sign = kept["det_score"] * kept["sign_score"]
     assert len(kept) == int((sign >= cut - 1e-7).sum()) and (kept_sign >= cut - 1e-6).all()
     assert (kept["score"] < cut).any()  # products under the cut stay: the sign is there
@@ -249,7 +249,7 @@ def test_two_stage_detect_labels_with_the_classifier_and_multiplies_the_scores(t
     assert {"det_score", "class_score", "sign_score"} <= set(back.columns)
     # the single-stage detector of the same folder: its own labels, no extra columns
     alone, _ = load_detector(folder)
-    plain = detect(frames, survey.roots, alone, cfg).detections
+    plain = detect(frames, survey.roots, alone, cfg).table
     assert set(plain["label"]) == {"sign"} and "det_score" not in plain.columns
     assert np.allclose(np.sort(plain["score"]), np.sort(df["det_score"]), atol=1e-6)
     # the classifier's own verdict on the first frame's detector boxes, recomputed here: its

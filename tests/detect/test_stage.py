@@ -22,8 +22,8 @@ def test_detect_writes_a_valid_detections_table(world, tiny_model, tmp_path):
     res = detect(
         survey.frames, survey.roots, tiny_model, DetectConfig(score_threshold=0.0, num_workers=1)
     )
-    df = res.detections
-    assert res.n_frames == len(survey.frames) and not res.skipped and len(df) > 0
+    df = res.table
+    assert res.summary.frames == len(survey.frames) and not res.summary.skipped and len(df) > 0
     tables.write_table(df, tmp_path / "d.parquet", "detections")
     back = tables.read_table(tmp_path / "d.parquet", "detections")
     assert list(back.columns[: len(tables.DETECTIONS.names)]) == tables.DETECTIONS.names
@@ -46,7 +46,7 @@ def test_detect_writes_a_valid_detections_table(world, tiny_model, tmp_path):
         tiny_model,
         DetectConfig(score_threshold=0.0, num_workers=0, transform="geodesic"),
     )
-    gap = np.hypot(geo.detections["lat"] - df["lat"], geo.detections["lon"] - df["lon"])
+    gap = np.hypot(geo.table["lat"] - df["lat"], geo.table["lon"] - df["lon"])
     assert gap.max() < 1e-6  # the two transforms agree to centimetres at these distances
 
 
@@ -57,9 +57,9 @@ class Interrupted(Exception):
 @pytest.mark.slow
 def test_an_interrupted_run_resumes_to_the_same_table(world, tiny_model, tmp_path):
     _, survey = world
-    whole = detect(survey.frames, survey.roots, tiny_model, ALL).detections
+    whole = detect(survey.frames, survey.roots, tiny_model, ALL).table
 
-    def stop_after_two(done, total, n):
+    def stop_after_two(done, total, info=""):
         if done >= 6:
             raise Interrupted
 
@@ -72,15 +72,15 @@ def test_an_interrupted_run_resumes_to_the_same_table(world, tiny_model, tmp_pat
             ALL,
             work_dir=work,
             model_id="m",
-            on_chunk=stop_after_two,
+            progress=stop_after_two,
         )
     assert len(list(work.glob("part-*.json"))) == 2
     res = detect(survey.frames, survey.roots, tiny_model, ALL, work_dir=work, model_id="m")
-    assert res.reused_chunks == 2
-    pd.testing.assert_frame_equal(res.detections, whole)
+    assert res.summary.reused_chunks == 2
+    pd.testing.assert_frame_equal(res.table, whole)
     # another model's parts are not reused
     other = detect(survey.frames, survey.roots, tiny_model, ALL, work_dir=work, model_id="n")
-    assert other.reused_chunks == 0
+    assert other.summary.reused_chunks == 0
 
 
 def test_a_corrupt_image_mid_run_is_skipped_and_named(tiny_model, tmp_path):
@@ -91,8 +91,8 @@ def test_a_corrupt_image_mid_run_is_skipped_and_named(tiny_model, tmp_path):
     bad = tmp_path / "seg0" / "JPEGImages" / "000002.jpg"
     bad.write_bytes(b"\xff\xd8 not a jpeg any more")  # after the survey was read
     res = detect(survey.frames, survey.roots, tiny_model, ALL)
-    assert [Path(p).name for p, _ in res.skipped] == ["000002.jpg"]
-    assert set(res.detections["image"]) == {
+    assert [Path(p).name for p, _ in res.summary.skipped] == ["000002.jpg"]
+    assert set(res.table["image"]) == {
         "JPEGImages/000000.jpg",
         "JPEGImages/000001.jpg",
         "JPEGImages/000003.jpg",
@@ -102,7 +102,7 @@ def test_a_corrupt_image_mid_run_is_skipped_and_named(tiny_model, tmp_path):
 def test_no_frames_gives_an_empty_table(tiny_model):
     empty = tables.empty_frame("frames")
     res = detect(empty, {}, tiny_model, ALL)
-    assert res.n_frames == 0 and list(res.detections.columns) == tables.DETECTIONS.names
+    assert res.summary.frames == 0 and list(res.table.columns) == tables.DETECTIONS.names
 
 
 def test_sign_here_score_is_what_the_threshold_cuts():
@@ -130,9 +130,9 @@ def test_a_repaired_image_is_detected_again_on_resume(tiny_model, tmp_path):
     one = replace(ALL, chunk_frames=1)
     work = tmp_path / ".d.parquet.parts"
     first = detect(survey.frames, survey.roots, tiny_model, one, work_dir=work, model_id="m")
-    assert [Path(p).name for p, _ in first.skipped] == ["000001.jpg"]
+    assert [Path(p).name for p, _ in first.summary.skipped] == ["000001.jpg"]
     image.write_bytes(good)  # repaired
     again = detect(survey.frames, survey.roots, tiny_model, one, work_dir=work, model_id="m")
     fresh = detect(survey.frames, survey.roots, tiny_model, one)
-    assert again.reused_chunks == 3 and not again.skipped
-    pd.testing.assert_frame_equal(again.detections, fresh.detections)
+    assert again.summary.reused_chunks == 3 and not again.summary.skipped
+    pd.testing.assert_frame_equal(again.table, fresh.table)

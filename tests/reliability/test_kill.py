@@ -130,5 +130,5 @@ def test_a_decoding_worker_killed_mid_run_is_one_error_and_resumes(tmp_path, mon
     assert saved <= 2
     monkeypatch.setattr(stage.FrameImages, "__getitem__", get)
     again = stage.detect(survey.frames, survey.roots, model, cfg, work_dir=work, model_id="m")
-    assert again.reused_chunks == saved
-    pd.testing.assert_frame_equal(again.detections, whole.detections)
+    assert again.summary.reused_chunks == saved
+    pd.testing.assert_frame_equal(again.table, whole.table)
