@@ -10,13 +10,21 @@ import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import (
+    camera_option,
+    detector_option,
     device_option,
     every_m_option,
     every_s_option,
     frames_dir_option,
+    hfov_option,
+    offsets_option,
+    score_threshold_option,
+    segment_paths_argument,
     threads_option,
     time_offset_option,
     track_option,
+    transform_option,
+    workers_option,
 )
 from signhunter.detect.config import DetectConfig
 from signhunter.locks import output_lock
@@ -39,37 +47,18 @@ def work_dir_for(out: str) -> Path | None:
 
 @handle_errors
 def detect_command(
-    paths: list[Path] = typer.Argument(
-        ...,
-        help="Segment folders (ARTS v2 or geotagged JPEGs), frames tables, videos (with their "
-        "GPS track), or folders holding them; with --boxes-only also photographs without GPS "
-        "(a box-only set).",
-        show_default=False,
+    paths: list[Path] = segment_paths_argument(
+        " With --boxes-only also photographs without GPS (a box-only set)."
     ),
     output: str | None = typer.Option(
         None, "-o", "--output", help="Detections table (Parquet); standard output when piped."
     ),
-    model_dir: Path | None = typer.Option(
-        None,
-        "--model",
-        help="Model folder (model.safetensors + config.json; a class-agnostic detector also "
-        "classifier.safetensors + classifier.json); default: the shipped detector.",
-    ),
-    score_threshold: float = typer.Option(
-        _D.score_threshold, "--score-threshold", help="Keep detections scoring at least this."
-    ),
-    transform: str = typer.Option(
-        _D.transform, "--transform", help="Offset to position: spherical (paper) or geodesic."
-    ),
-    offsets: str = typer.Option(
-        _D.offsets,
-        "--offsets",
-        help="Camera-frame offsets from the GPS subnet (network), the size prior of the model's "
-        "range.json (size), both fused by inverse variance (fused), or auto (fused when the "
-        "model has a range.json).",
-    ),
+    model_dir: Path | None = detector_option(),
+    score_threshold: float = score_threshold_option(_D.score_threshold),
+    transform: str = transform_option(_D.transform),
+    offsets: str = offsets_option(_D.offsets),
     batch_size: int = typer.Option(_D.batch_size, "--batch-size", help="Frames per forward pass."),
-    workers: int = typer.Option(_D.num_workers, "--workers", help="Image-decoding processes."),
+    workers: int = workers_option(_D.num_workers),
     chunk: int = typer.Option(
         _D.chunk_frames, "--chunk", help="Frames per resumable part (an interrupted run continues)."
     ),
@@ -93,6 +82,8 @@ def detect_command(
         "install 'signhunter[runtime]'; the export of signhunter export-model, else one made "
         "once into the cache).",
     ),
+    camera: Path | None = camera_option(),
+    hfov: float | None = hfov_option(),
     track: Path | None = track_option(),
     frames_dir: Path | None = frames_dir_option(),
     every_s: float | None = every_s_option(),
@@ -121,7 +112,13 @@ def detect_command(
         threads=threads,
         boxes_only=boxes_only,
         runtime=runtime,
+        camera_file=None if camera is None else str(camera),
+        hfov_deg=hfov,
     ).validate()
+    if camera is not None:
+        from signhunter.detect.camera import read_camera_file
+
+        read_camera_file(camera)  # a bad camera file is named before any work
     if threads:
         import torch
 
@@ -180,7 +177,7 @@ def _summary(console, result, boxes_only, seconds, where) -> None:
         + (
             "(boxes only: no offsets, no positions), "
             if boxes_only
-            else f"({result.offsets} offsets), "
+            else f"({result.offsets} offsets; {result.camera or 'trained camera'}), "
         )
         + f"{len(skipped)} skipped images, {seconds:.1f} s ({rate:.2f} frames/s"
         + (

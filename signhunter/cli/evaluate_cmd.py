@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console
+from signhunter.cli.options import radius_option
 from signhunter.evaluate.config import EvaluateConfig
 
 _D = EvaluateConfig()
@@ -30,11 +31,7 @@ def evaluate_command(
         show_default=False,
         help="Segment folder(s) root (ARTS v2 or synthetic), or an annotations table (Parquet).",
     ),
-    radius: float = typer.Option(
-        _D.radius_m,
-        "--radius",
-        help="A prediction within this many metres of a truth sign is a TP.",
-    ),
+    radius: float = radius_option(_D.radius_m),
     match_class: bool = typer.Option(
         _D.match_class, "--match-class", help="Also require the same label (default: any class)."
     ),
@@ -62,9 +59,12 @@ def evaluate_command(
         raise InputError("exists and is not a folder (-o takes a folder)", output)
     console = stderr_console()
     annotations, truth_segments, problems = load_truth(truth)
+    inventory = load_truth_inventory(truth)
     source = "<stdin>" if signs == "-" else signs
     pred = read_table(signs, "signs")
-    result = evaluate(pred, annotations, config, truth_segments, source=source)
+    result = evaluate(
+        pred, annotations, config, truth_segments, source=source, truth_inventory=inventory
+    )
     metrics = result.summary
     metrics["truth"] = str(truth)
     if output is not None:
@@ -92,6 +92,14 @@ def load_truth(path: Path):
         survey = read_survey([path])
         return survey.annotations, [s.name for s in survey.segments], len(survey.problems)
     return read_table(path, "annotations"), None, 0
+
+
+def load_truth_inventory(path: Path):
+    """A synthetic world's ``truth/signs.parquet`` beside the truth folder, or None."""
+    from signhunter.evaluate.inventory import read_truth_inventory, truth_inventory_file
+
+    found = truth_inventory_file(path)
+    return None if found is None else read_truth_inventory(found)
 
 
 def _fmt(value, digits: int = 3) -> str:
@@ -141,6 +149,7 @@ def render(m: dict, console, problems: int = 0) -> None:
             else ""
         )
     )
+    render_inventory(m, console)
     if m["n_truth"] == 0:
         console.print("[yellow]warning:[/] the truth holds no signs: recall is undefined")
     missing = m["segments_missing_truth"]
@@ -150,5 +159,32 @@ def render(m: dict, console, problems: int = 0) -> None:
         console.print(
             f"[yellow]warning:[/] {len(missing)} segment(s) of the signs are not in the truth "
             f"({named}{more}); their signs count as FP",
+            soft_wrap=True,
+        )
+
+
+def render_inventory(m: dict, console) -> None:
+    """The inventory figures of the TPs, and the most frequent label confusions."""
+    from rich.markup import escape
+
+    from signhunter.evaluate.inventory import top_confusions
+
+    parts = [
+        ("side", m.get("side_accuracy"), 3),
+        ("facing median deg", m.get("facing_error_median_deg"), 1),
+        ("ellipse 50 %", m.get("ellipse_coverage_50"), 3),
+        ("ellipse 90 %", m.get("ellipse_coverage_90"), 3),
+        ("post grouping", m.get("post_grouping_accuracy"), 3),
+        ("post pairs recall", m.get("post_pair_recall"), 3),
+        ("precision", m.get("post_pair_precision"), 3),
+    ]
+    shown = [f"{name} {_fmt(v, d)}" for name, v, d in parts if v is not None]
+    if shown:
+        console.print("inventory of TPs: " + ", ".join(shown), soft_wrap=True)
+    wrong = top_confusions(m.get("label_confusion") or {})
+    if wrong:
+        console.print(
+            "most confused labels (truth -> predicted): "
+            + ", ".join(f"{escape(t)} -> {escape(p)} {n}" for t, p, n in wrong),
             soft_wrap=True,
         )

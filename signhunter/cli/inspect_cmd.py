@@ -11,6 +11,7 @@ from signhunter.cli.options import (
     every_m_option,
     every_s_option,
     frames_dir_option,
+    segment_paths_argument,
     time_offset_option,
     track_option,
 )
@@ -25,12 +26,7 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def inspect_command(
-    paths: list[Path] = typer.Argument(
-        ...,
-        help="Segment folders (ARTS v2 or geotagged JPEGs), frames tables, videos (with their "
-        "GPS track), or folders holding them.",
-        show_default=False,
-    ),
+    paths: list[Path] = segment_paths_argument(),
     frames: str | None = typer.Option(
         None, "--frames", help="Write the frames table (Parquet) here ('-' for stdout)."
     ),

@@ -158,3 +158,75 @@ def time_offset_option():
         help="Seconds added to the video's clock to match the GPS (camera clock off).",
         rich_help_panel=VIDEO_PANEL,
     )
+
+
+# ------------------------------------------------------------------ detect's options, shared
+# `detect` and `run` (and `inspect` the paths): one definition each
+
+SEGMENTS_HELP = (
+    "Segment folders (ARTS v2 or geotagged JPEGs), frames tables, videos (with their GPS "
+    "track), or folders holding them."
+)
+
+
+def segment_paths_argument(extra_help: str = ""):
+    return typer.Argument(..., help=SEGMENTS_HELP + extra_help, show_default=False)
+
+
+def detector_option():
+    return typer.Option(
+        None,
+        "--model",
+        help="Detector model folder (model.safetensors + config.json; a class-agnostic detector "
+        "also classifier.safetensors + classifier.json); default: the shipped detector.",
+    )
+
+
+def score_threshold_option(default: float):
+    return typer.Option(default, "--score-threshold", help="Keep detections scoring at least this.")
+
+
+def transform_option(default: str):
+    return typer.Option(
+        default, "--transform", help="Offset to position: spherical (paper) or geodesic."
+    )
+
+
+def offsets_option(default: str):
+    return typer.Option(
+        default,
+        "--offsets",
+        help="Camera-frame offsets from the GPS subnet (network), the size prior of the model's "
+        "range.json (size), both fused by inverse variance (fused), or auto (fused when the "
+        "model has a range.json).",
+    )
+
+
+def workers_option(default: int):
+    return typer.Option(default, "--workers", help="Image-decoding processes.")
+
+
+def radius_option(default: float):
+    return typer.Option(
+        default, "--radius", help="A prediction within this many metres of a truth sign is a TP."
+    )
+
+
+def camera_option():
+    return typer.Option(
+        None,
+        "--camera",
+        help="The survey's camera as a JSON file (width, height, fx or hfov_deg, cx, cy, "
+        "distortion k1 k2 p1 p2 [k3], mount_height_m; docs/inputs.md). Default: --hfov, else "
+        "the photos' EXIF focal length, else the trained camera (65 degrees across the width).",
+        dir_okay=False,
+    )
+
+
+def hfov_option():
+    return typer.Option(
+        None,
+        "--hfov",
+        help="The camera's horizontal field of view in degrees across the frame width (a "
+        "centred pinhole without distortion), instead of --camera.",
+    )

@@ -10,15 +10,22 @@ import typer
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import (
     condense_method_option,
+    detector_option,
     device_option,
     every_m_option,
     every_s_option,
     frames_dir_option,
+    offsets_option,
+    radius_option,
+    score_threshold_option,
+    segment_paths_argument,
     sign_filter_option,
     threads_option,
     time_offset_option,
     track_option,
     tracker_option,
+    transform_option,
+    workers_option,
 )
 from signhunter.pipeline import RunConfig
 
@@ -31,18 +38,11 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def run_command(
-    paths: list[Path] = typer.Argument(
-        ...,
-        help="Segment folders (ARTS v2 or geotagged JPEGs), frames tables, videos (with their "
-        "GPS track), or folders holding them.",
-        show_default=False,
-    ),
+    paths: list[Path] = segment_paths_argument(),
     output: Path = typer.Option(
         ..., "-o", "--output", help="Run folder to write (created if missing).", show_default=False
     ),
-    model: Path | None = typer.Option(
-        None, "--model", help="Detector model folder (default: the shipped detector)."
-    ),
+    model: Path | None = detector_option(),
     similarity: Path | None = typer.Option(
         None, "--similarity-model", help="Similarity model folder (default: the shipped one)."
     ),
@@ -53,25 +53,11 @@ def run_command(
         "--sign-filter",
         help="Which signs to keep: confidence (learned), count or none (as `condense`).",
     ),
-    radius: float = typer.Option(
-        _D.evaluate.radius_m, "--radius", help="A prediction within this many metres is a TP."
-    ),
-    score_threshold: float = typer.Option(
-        _D.detect.score_threshold,
-        "--score-threshold",
-        help="Keep detections scoring at least this.",
-    ),
-    transform: str = typer.Option(
-        _D.detect.transform, "--transform", help="Offset to position: spherical or geodesic."
-    ),
-    offsets: str = typer.Option(
-        _D.detect.offsets,
-        "--offsets",
-        help="Offsets from the GPS subnet (network), the size prior (size), both (fused) or auto.",
-    ),
-    workers: int = typer.Option(
-        _D.detect.num_workers, "--workers", help="Image-decoding processes."
-    ),
+    radius: float = radius_option(_D.evaluate.radius_m),
+    score_threshold: float = score_threshold_option(_D.detect.score_threshold),
+    transform: str = transform_option(_D.detect.transform),
+    offsets: str = offsets_option(_D.detect.offsets),
+    workers: int = workers_option(_D.detect.num_workers),
     device: str = device_option(_D.detect.device),
     threads: int | None = threads_option(None),
     track: Path | None = track_option(),
