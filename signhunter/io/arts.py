@@ -36,6 +36,7 @@ from signhunter.io.naming import natural_key
 from signhunter.io.problems import SKIPS_FRAME, Problem
 from signhunter.io.rows import annotations_frame, frames_frame
 from signhunter.io.trajectory import fill_headings
+from signhunter.schema import FRAMES
 
 ANNOTATIONS_DIR = "Annotations"
 IMAGES_DIR = "JPEGImages"
@@ -181,19 +182,7 @@ def read_arts_segment(
         for o in objs:
             ann_rows.append(
                 {
-                    **{
-                        k: row[k]
-                        for k in (
-                            "segment",
-                            "image",
-                            "frame",
-                            "camera_lat",
-                            "camera_lon",
-                            "camera_heading",
-                            "width",
-                            "height",
-                        )
-                    },
+                    **{k: row[k] for k in FRAMES.names},
                     "sign_id": o.sign_id,
                     "label": o.label,
                     "x1": o.x1,

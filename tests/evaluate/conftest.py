@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from signhunter.geo import HAVERSINE_R
+from signhunter.schema import ANNOTATIONS
 
 LAT0, LON0 = 44.1679, -73.2520
 
@@ -91,26 +92,7 @@ def build_annotations(items, frames_per_sign: int = 2) -> pd.DataFrame:
                     "assembly": False,
                 }
             )
-    cols = [
-        "segment",
-        "image",
-        "frame",
-        "camera_lat",
-        "camera_lon",
-        "camera_heading",
-        "width",
-        "height",
-        "sign_id",
-        "label",
-        "x1",
-        "y1",
-        "x2",
-        "y2",
-        "lat",
-        "lon",
-        "side",
-        "assembly",
-    ]
+    cols = ANNOTATIONS.names
     return pd.DataFrame(rows, columns=cols).astype(
         {
             "frame": np.int32,

@@ -6,6 +6,7 @@ import pytest
 
 from signhunter.errors import InputError
 from signhunter.io import Problem, SegmentSource, Survey, find_segments, read_survey
+from signhunter.schema import FRAMES
 from signhunter.tables import to_arrow
 
 
@@ -95,16 +96,7 @@ def test_an_empty_segment_is_kept_and_reported(tmp_path, mk):
     survey = read_survey([seg])
     assert [s.name for s in survey.segments] == ["seg"] and len(survey.frames) == 0
     assert [(p.kind, p.path) for p in survey.problems] == [("empty-segment", str(seg))]
-    assert list(survey.frames.columns)[:8] == [
-        "segment",
-        "image",
-        "frame",
-        "camera_lat",
-        "camera_lon",
-        "camera_heading",
-        "width",
-        "height",
-    ]
+    assert list(survey.frames.columns)[:8] == FRAMES.names
 
 
 def test_read_survey_takes_sources_and_reports_progress(tmp_path, mk):
