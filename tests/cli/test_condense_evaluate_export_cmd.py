@@ -203,21 +203,17 @@ def test_evaluate_against_an_arts_segment_folder(runner, app, tmp_path):
     assert list(m["per_segment"]) == ["seg"]
 
 
-def test_evaluate_warns_about_segments_missing_in_truth(runner, app, tmp_path):
+def _condense_and_evaluate(runner, app, tmp_path, truth):
+    """The tracks fixture condensed, then evaluated against the annotations ``truth``."""
     write_table(tracks_frame(), tmp_path / "t.parquet", "tracks")
     runner.invoke(app, ["condense", str(tmp_path / "t.parquet"), "-o", str(tmp_path / "s.parquet")])
-    write_table(annotations_frame("other"), tmp_path / "ann.parquet", "annotations")
-    r = runner.invoke(
-        app,
-        [
-            "evaluate",
-            str(tmp_path / "s.parquet"),
-            "--truth",
-            str(tmp_path / "ann.parquet"),
-            "-o",
-            str(tmp_path / "ev"),
-        ],
-    )
+    write_table(truth, tmp_path / "ann.parquet", "annotations")
+    signs, ann, out = (str(tmp_path / n) for n in ("s.parquet", "ann.parquet", "ev"))
+    return runner.invoke(app, ["evaluate", signs, "--truth", ann, "-o", out])
+
+
+def test_evaluate_warns_about_segments_missing_in_truth(runner, app, tmp_path):
+    r = _condense_and_evaluate(runner, app, tmp_path, annotations_frame("other"))
     assert r.exit_code == 0, r.stderr
     assert "1 segment(s) of the signs are not in the truth (seg)" in r.stderr
     m = json.loads((tmp_path / "ev" / "metrics.json").read_text())
@@ -225,20 +221,7 @@ def test_evaluate_warns_about_segments_missing_in_truth(runner, app, tmp_path):
 
 
 def test_evaluate_with_empty_truth_is_a_clear_zero(runner, app, tmp_path):
-    write_table(tracks_frame(), tmp_path / "t.parquet", "tracks")
-    runner.invoke(app, ["condense", str(tmp_path / "t.parquet"), "-o", str(tmp_path / "s.parquet")])
-    write_table(annotations_frame().iloc[:0], tmp_path / "ann.parquet", "annotations")
-    r = runner.invoke(
-        app,
-        [
-            "evaluate",
-            str(tmp_path / "s.parquet"),
-            "--truth",
-            str(tmp_path / "ann.parquet"),
-            "-o",
-            str(tmp_path / "ev"),
-        ],
-    )
+    r = _condense_and_evaluate(runner, app, tmp_path, annotations_frame().iloc[:0])
     assert r.exit_code == 0, r.stderr
     assert "the truth holds no signs" in r.stderr
     m = json.loads((tmp_path / "ev" / "metrics.json").read_text())
