@@ -76,7 +76,8 @@ def run(args) -> dict:
             )
             for name, dense in runtimes.items():
                 t = time.perf_counter()
-                dets = detect(frames, survey.roots, model, cfg, dense=dense).detections
+                res = detect(frames, survey.roots, model, cfg, dense=dense)
+                dets = res.table if hasattr(res, "table") else res.detections
                 sec = (time.perf_counter() - t) / max(1, len(frames))
                 if boxes_only:
                     fig = {"agnostic": agnostic_figures(dets, ann, frames, 0.5)}

@@ -91,6 +91,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     from signhunter.detect.stage import detect_survey, remove_work_dir
     from signhunter.detect.weights import model_info
     from signhunter.errors import InputError
+    from signhunter.evaluate.inventory import truth_inventory_of
     from signhunter.evaluate.metrics import metrics_json
     from signhunter.evaluate.stage import evaluate
     from signhunter.io.segments import find_segments, read_survey
@@ -170,6 +171,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
             config.evaluate,
             [s.name for s in survey.segments],
             source=str(run_dir / "signs.parquet"),
+            truth_inventory=truth_inventory_of(paths),
         )
         metrics = evaluated.summary
         metrics["truth"] = ", ".join(map(str, paths))

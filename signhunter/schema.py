@@ -146,6 +146,29 @@ MATCHES = TableSchema(
     ),
 )
 
+# `changes`: two surveys of the same roads paired sign by sign (signhunter.changes, one row per
+# old sign and per new sign left unpaired, one per pair); old_* null for an added sign, new_*
+# for a removed one, distance_m and d2 null for both
+CHANGES = TableSchema(
+    "changes",
+    (
+        _c("segment", _STR),  # the road: the segment name without a leading year folder
+        _c("change", _STR),  # unchanged, moved, replaced, added, removed (or unsurveyed)
+        _c("old_sign_id", _I64),
+        _c("new_sign_id", _I64),
+        _c("old_label", _STR),
+        _c("new_label", _STR),
+        _c("old_lat", _F64, True, True),
+        _c("old_lon", _F64, True, True),
+        _c("new_lat", _F64, True, True),
+        _c("new_lon", _F64, True, True),
+        _c("lat", _F64, True),  # where to map it: the new position, the old one when removed
+        _c("lon", _F64, True),
+        _c("distance_m", _F64, True, True),
+        _c("d2", _F64, True, True),  # squared Mahalanobis distance of the two positions
+    ),
+)
+
 # The truth of a synthetic world (``synth``: OUT/truth/*.parquet, docs/synth.md): the columns
 # every reader relies on are declared; the many others are kept as written (extra columns).
 TRUTH_SIGNS = TableSchema(
@@ -218,6 +241,7 @@ SCHEMAS: dict[str, TableSchema] = {
         TRACKS,
         SIGNS,
         MATCHES,
+        CHANGES,
         TRUTH_SIGNS,
         TRUTH_POSES,
         TRUTH_VIEWS,

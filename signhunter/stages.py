@@ -17,7 +17,13 @@ from typing import Generic, Protocol, TypeVar
 import pandas as pd
 
 # the table each stage writes (signhunter.schema)
-TABLES = {"detect": "detections", "track": "tracks", "condense": "signs", "evaluate": "matches"}
+TABLES = {
+    "detect": "detections",
+    "track": "tracks",
+    "condense": "signs",
+    "evaluate": "matches",
+    "changes": "changes",
+}
 
 SummaryT = TypeVar("SummaryT")
 

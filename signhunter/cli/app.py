@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "track_cmd",
     "condense_cmd",
     "evaluate_cmd",
+    "changes_cmd",
     "export_cmd",
     "report_cmd",
     "run_cmd",

@@ -78,9 +78,9 @@ def detect_command(
     runtime: str = typer.Option(
         _D.runtime,
         "--runtime",
-        help="What runs the network's dense part: torch, onnx, openvino or onnx-int8 (pip "
-        "install 'signhunter[runtime]'; the export of signhunter export-model, else one made "
-        "once into the cache).",
+        help="What runs the network's dense part: torch, onnx, openvino or onnx-int8 (these "
+        "need the package's optional runtime extra; the export of signhunter export-model, "
+        "else one made once into the cache).",
     ),
     camera: Path | None = camera_option(),
     hfov: float | None = hfov_option(),

@@ -50,6 +50,7 @@ def evaluate_command(
     of the TPs, overall, per class and per segment.
     """
     from signhunter.errors import InputError, output_error
+    from signhunter.evaluate.inventory import truth_inventory_of
     from signhunter.evaluate.metrics import metrics_json
     from signhunter.evaluate.stage import evaluate
     from signhunter.tables import atomic_write_text, read_table
@@ -59,7 +60,7 @@ def evaluate_command(
         raise InputError("exists and is not a folder (-o takes a folder)", output)
     console = stderr_console()
     annotations, truth_segments, problems = load_truth(truth)
-    inventory = load_truth_inventory(truth)
+    inventory = truth_inventory_of([truth])
     source = "<stdin>" if signs == "-" else signs
     pred = read_table(signs, "signs")
     result = evaluate(
@@ -92,14 +93,6 @@ def load_truth(path: Path):
         survey = read_survey([path])
         return survey.annotations, [s.name for s in survey.segments], len(survey.problems)
     return read_table(path, "annotations"), None, 0
-
-
-def load_truth_inventory(path: Path):
-    """A synthetic world's ``truth/signs.parquet`` beside the truth folder, or None."""
-    from signhunter.evaluate.inventory import read_truth_inventory, truth_inventory_file
-
-    found = truth_inventory_file(path)
-    return None if found is None else read_truth_inventory(found)
 
 
 def _fmt(value, digits: int = 3) -> str:

@@ -13,7 +13,9 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def export_command(
-    signs: str = typer.Argument("-", help="The signs table (Parquet); '-' reads standard input."),
+    signs: str = typer.Argument(
+        "-", help="The signs (or changes) table (Parquet); '-' reads a signs table from stdin."
+    ),
     output: str = typer.Option(
         ...,
         "-o",
@@ -22,11 +24,18 @@ def export_command(
         help="The file to write; its suffix picks the format: .geojson, .csv, .gpkg or .kml.",
     ),
 ) -> None:
-    """Export signs for a GIS: GeoJSON, CSV, GeoPackage or KML."""
+    """Export signs for a GIS: GeoJSON, CSV, GeoPackage or KML.
+
+    A changes table (from [bold]changes[/]) exports the same way: one point per change at its
+    lat/lon (the new position, the old one of a removed sign), every other column a property.
+    """
+    from signhunter.changes.export import export_kind
     from signhunter.export.writer import export_format, export_signs
     from signhunter.tables import read_table
 
     export_format(output)  # an unknown suffix fails before any reading
-    df = read_table(signs, "signs")
+    kind = export_kind(signs)  # a changes table (signhunter changes) exports the same way
+    df = read_table(signs, kind)
     fmt = export_signs(df, output)
-    stderr_console().print(f"export: {len(df)} signs -> {output} ({fmt})")
+    what = "signs" if kind == "signs" else "changes"
+    stderr_console().print(f"export: {len(df)} {what} -> {output} ({fmt})")

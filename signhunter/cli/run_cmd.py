@@ -71,6 +71,10 @@ def run_command(
     RUN_DIR gets detections.parquet, tracks.parquet and signs.parquet, and with truth
     metrics.json, matches.parquet and report.html: the same files, and the same metrics, as the
     shell pipeline of the single commands.
+
+    A folder of yearly surveys of the same roads (OUT/2012/..., OUT/2013/..., as synth --years
+    writes) runs each year into RUN_DIR/<year>/ and writes the changes from each year to the
+    next into the later year's folder (changes.parquet; changes.json with the world's truth).
     """
     from signhunter.cli.evaluate_cmd import render
     from signhunter.evaluate.config import EvaluateConfig
@@ -97,9 +101,11 @@ def run_command(
         import torch
 
         torch.set_num_threads(threads)
+    from signhunter.changes.years import survey_years
     from signhunter.cli.frames_cmd import sample_videos
 
     paths = sample_videos(paths, track, frames_dir, every_s, every_m, time_offset)
+    years = survey_years(paths)  # a folder of yearly surveys: each year, then their changes
     console = stderr_console()
     with progress(console) as bar:
         tasks: dict[str, int] = {}
@@ -109,7 +115,16 @@ def run_command(
                 tasks[stage] = bar.add_task(stage, total=max(total, 1), info="")
             bar.update(tasks[stage], completed=done, total=max(total, 1), info=info)
 
-        summary = run_pipeline(paths, output, config, progress=update)
+        if years:
+            from signhunter.changes.years import run_years
+
+            multi = run_years(years, output, config, progress=update)
+        else:
+            summary = run_pipeline(paths, output, config, progress=update)
+    if years:
+        from signhunter.cli.changes_cmd import render_years
+
+        return render_years(multi, console)
     if summary.metrics is not None:
         render(summary.metrics, console)
     secs = ", ".join(f"{k} {v:.1f} s" for k, v in summary.seconds.items())

@@ -38,6 +38,13 @@ def synth_command(
     jpeg_quality: int = typer.Option(
         DEFAULTS.jpeg_quality, "--jpeg-quality", help="JPEG quality 1-100."
     ),
+    hfov: float = typer.Option(
+        DEFAULTS.hfov_deg,
+        "--hfov",
+        help="The camera's horizontal field of view in degrees, 20-120 (recorded in "
+        "synth.json; the shipped models were trained on 65: detect such a world with "
+        "signhunter detect --hfov).",
+    ),
     backgrounds: Path | None = typer.Option(
         None,
         "--backgrounds",
@@ -62,6 +69,7 @@ def synth_command(
         height=height,
         environment=environment,
         jpeg_quality=jpeg_quality,
+        hfov_deg=hfov,
         backgrounds=None if backgrounds is None else str(backgrounds),
     )
     if backgrounds is not None:

@@ -11,6 +11,12 @@ import pandas as pd
 from signhunter.condense.base import Track
 from signhunter.condense.confidence import ConfidenceModel, load_confidence, sign_features
 from signhunter.condense.config import CondenseConfig
+from signhunter.condense.inventory import (
+    INVENTORY_COLUMNS,
+    InventoryParams,
+    add_inventory,
+    load_inventory,
+)
 from signhunter.condense.methods import get_condenser
 from signhunter.errors import InputError
 from signhunter.geo import haversine_m
@@ -19,7 +25,9 @@ from signhunter.stages import Progress, StageResult
 from signhunter.tables import SIGNS, TRACKS, empty_frame, require_positions, to_arrow, to_pandas
 
 # beyond the declared ``signs`` columns
-EXTRA_COLUMNS = ("max_score", "n_views", "spread_m", "fallback", "confidence")
+EXTRA_COLUMNS = ("max_score", "n_views", "spread_m", "fallback", "confidence") + tuple(
+    INVENTORY_COLUMNS
+)
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,7 @@ def condense(
     source: str = "<tracks>",
     confidence: ConfidenceModel | None = None,
     upstream: dict | None = None,
+    inventory: InventoryParams | None = None,
 ) -> StageResult[CondenseSummary]:
     """The ``condense`` stage: the signs of ``tracks`` (a DataFrame with the ``tracks``
     columns), stitched, condensed, scored and filtered as ``config`` says, with the summary and
@@ -57,13 +66,16 @@ def condense(
     ``config.sign_filter`` then keeps: ``confidence``, the signs at least
     ``config.min_confidence`` (None: the model's own threshold); ``count``, the signs of at
     least ``min_detections`` detections or a mean score of ``single_min_score``; ``none``, every
-    sign (the paper: one sign per track). Columns, order and errors as :func:`condense_all`;
-    ``progress(done, total)`` counts tracks.
+    sign (the paper: one sign per track). The kept signs then get their inventory fields
+    (:mod:`signhunter.condense.inventory`: the voted label, side, facing, position covariance,
+    post and slot; ``inventory`` or else the shipped parameters). Columns, order and errors as
+    :func:`condense_all`; ``progress(done, total)`` counts tracks.
     """
     config = config or CondenseConfig()
     if upstream is None:
         upstream = dict(tracks.attrs.get("signhunter") or {})
     model = confidence or load_confidence(config.confidence_model)  # a bad file fails first
+    inventory = inventory or load_inventory()
     stitched, signs = condense_all(tracks, config, progress, source)
     n_tracks = int(pd.unique(tracks["track_id"]).size) if len(tracks) else 0
     keep = np.ones(len(signs), dtype=bool)
@@ -76,7 +88,7 @@ def condense(
             keep = (signs["n_detections"].to_numpy() >= config.min_detections) | (
                 signs["score"].to_numpy() >= config.single_min_score
             )
-    kept = signs[keep].reset_index(drop=True)
+    kept = add_inventory(stitched, signs[keep].reset_index(drop=True), inventory, config)
     summary = CondenseSummary(
         method=config.method,
         detections=len(tracks),

@@ -223,12 +223,21 @@ class DetectConfig:
     # what runs the dense part (backbone, FPN, heads): torch, onnx, openvino or onnx-int8
     # (signhunter.detect.runtime); anchors, NMS, the classifier and the offsets stay in torch
     runtime: str = "torch"
+    # the survey's camera (signhunter.detect.camera): a camera.json, else a horizontal field of
+    # view in degrees, else each segment's EXIF, else the trained camera (65 deg across the width)
+    camera_file: str | None = None
+    hfov_deg: float | None = None
 
     def __post_init__(self) -> None:  # checked on construction, as every stage's config
         self.validate()
 
     def validate(self) -> DetectConfig:
         from signhunter.geo import get_transform
+
+        if self.camera_file is not None and self.hfov_deg is not None:
+            raise ConfigError("give the camera as --camera FILE or --hfov DEG, not both")
+        if self.hfov_deg is not None and not 1.0 <= self.hfov_deg <= 179.0:
+            raise ConfigError(f"--hfov {self.hfov_deg:g}: expected degrees between 1 and 179")
 
         get_transform(self.transform)
         from signhunter.detect.ranging import OFFSET_SOURCES

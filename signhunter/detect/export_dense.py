@@ -40,7 +40,7 @@ INPUT = "images"
 OUTPUTS = ("cls_logits", "bbox_regression", "gps_regression")
 OPSET = 17
 SAMPLE_SHAPE = (1, 5, 256, 320)  # traced at this size; batch, height and width stay dynamic
-INSTALL = "pip install 'signhunter[runtime]' (onnxruntime and openvino)"
+INSTALL = "pip install onnx onnxruntime openvino (the package's optional 'runtime' extra)"
 
 
 def header_path(export: Path) -> Path:

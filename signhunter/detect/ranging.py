@@ -245,6 +245,23 @@ def measure_range_noise(
     )
 
 
+def fused_range(
+    model: RangeModel, labels, fwd_size, fwd_net, rel_sigma_network: float | None = None
+) -> np.ndarray:
+    """The size prior's range ``fwd_size`` and the network's ``fwd_net`` averaged in log range
+    by inverse variance (see :func:`fuse_offsets`); ``rel_sigma_network`` overrides the
+    model's."""
+    cfg = model.config
+    rel_size = np.hypot(model.spread_of(labels), cfg.rel_sigma_height)
+    w_size = 1.0 / rel_size**2
+    w_net = 1.0 / (cfg.rel_sigma_network if rel_sigma_network is None else rel_sigma_network) ** 2
+    # weights on log-range: both errors are relative, so they average in log space
+    log_z = (w_size * np.log(fwd_size) + w_net * np.log(np.maximum(fwd_net, 0.5))) / (
+        w_size + w_net
+    )
+    return np.exp(log_z)
+
+
 def fuse_offsets(
     model: RangeModel,
     boxes: np.ndarray,
@@ -265,19 +282,11 @@ def fuse_offsets(
     (docs/detector.md), so its ``left_m`` is not an input. A box cut by the top or bottom edge
     keeps the network's range (its height says nothing).
     """
-    cfg = model.config
     boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
     fwd_net = np.asarray(forward_m, np.float64)
     fwd_size, left_size = model.size_offsets(boxes, labels, width)
-    rel_size = np.hypot(model.spread_of(labels), cfg.rel_sigma_height)
-    w_size = 1.0 / rel_size**2
-    w_net = 1.0 / cfg.rel_sigma_network**2
-    # weights on log-range: both errors are relative, so they average in log space
-    log_z = (w_size * np.log(fwd_size) + w_net * np.log(np.maximum(fwd_net, 0.5))) / (
-        w_size + w_net
-    )
     cut = (boxes[:, 1] <= EDGE_PX) | (boxes[:, 3] >= np.asarray(height, np.float64) - EDGE_PX)
-    out_f = np.where(cut, np.maximum(fwd_net, 0.5), np.exp(log_z))
+    out_f = np.where(cut, np.maximum(fwd_net, 0.5), fused_range(model, labels, fwd_size, fwd_net))
     # the bearing from the box centre column, whatever the range came from
     return out_f, (left_size / fwd_size) * out_f
 

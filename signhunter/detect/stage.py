@@ -66,6 +66,8 @@ class DetectSummary:
     reused_chunks: int = 0
     offsets: str = "network"  # where the offsets came from: network, size, fused or none
     runtime: str = "torch"  # what ran the dense part (signhunter.detect.runtime)
+    camera: str = ""  # the camera assumed and where it came from (signhunter.detect.camera)
+    cameras: dict = field(default_factory=dict)  # segment -> Camera.to_dict()
 
 
 class FrameImages:
@@ -108,9 +110,14 @@ def _identity(items):
     return items
 
 
-def run_key(frames: pd.DataFrame, model_id: str, config: DetectConfig, classes) -> str:
-    """What a work folder's parts depend on: the frames (in order), the model, the settings."""
+def run_key(
+    frames: pd.DataFrame, model_id: str, config: DetectConfig, classes, cameras=None
+) -> str:
+    """What a work folder's parts depend on: the frames (in order), the model, the settings
+    (and the cameras, unless all are the trained one)."""
     h = hashlib.sha256()
+    if cameras is not None and not cameras.all_trained():
+        h.update(json.dumps(cameras.key()).encode())
     h.update(f"parts {PARTS_VERSION}".encode())  # parts of another signhunter are not reused
     h.update(model_id.encode())
     h.update(
@@ -190,7 +197,8 @@ def _rows(
     offsets_of: Callable | None = None,
 ) -> pd.DataFrame:
     """One frame's kept detections as part rows; ``offsets_of(boxes, labels, width, height,
-    forward, left)`` replaces the network's offsets (the range model's, see ranging)."""
+    forward, left, segment=)`` replaces the network's offsets (the range model's and the
+    segment's camera, see ranging and camera_offsets)."""
     parts = []
     for (_, row), out in zip(frame_rows.iterrows(), outputs, strict=False):
         scores = out["scores"].detach().cpu().numpy()
@@ -205,7 +213,13 @@ def _rows(
         names = np.asarray([classes[int(k)] for k in labels], dtype=object)
         if offsets_of is not None and n:
             fwd, left = offsets_of(
-                boxes, names, row["width"], row["height"], offsets[:, 0], offsets[:, 1]
+                boxes,
+                names,
+                row["width"],
+                row["height"],
+                offsets[:, 0],
+                offsets[:, 1],
+                segment=row["segment"],
             )
             offsets = np.stack([fwd, left], axis=1)
         extra = {}
@@ -332,6 +346,8 @@ def detect(
     import torch
     from torch.utils.data import DataLoader
 
+    from signhunter.detect.camera import CameraSet, resolve_cameras
+    from signhunter.detect.camera_offsets import camera_offsets
     from signhunter.detect.runtime import run_model
     from signhunter.detect.sign_detector import as_sign_detector
 
@@ -341,12 +357,19 @@ def detect(
     range_model = model.range_model
     source = ranging.resolve_source(config.offsets, range_model)
     config = replace(config, offsets=source)  # the run key names the source actually used
+    # each segment's camera (signhunter.detect.camera); the trained one changes nothing
+    cameras = (
+        CameraSet({})
+        if config.boxes_only
+        else resolve_cameras(frames, roots, config.camera_file, config.hfov_deg)
+    )
     offsets_of = None
-    if source != "network":
+    if source != "network" or not cameras.all_trained():
 
-        def offsets_of(boxes, labels, width, height, forward, left):
-            return ranging.apply_offsets(
-                source, range_model, boxes, labels, width, height, forward, left
+        def offsets_of(boxes, labels, width, height, forward, left, segment=None):
+            camera = cameras.for_frame(segment, width, height)
+            return camera_offsets(
+                source, range_model, camera, boxes, labels, width, height, forward, left
             )
 
     # the label strings come from the classifier of a two-stage model (also in the run key)
@@ -362,7 +385,7 @@ def detect(
     ]
     if work_dir is not None:
         work_dir = Path(work_dir)
-        _prepare_work_dir(work_dir, run_key(frames, model_id, config, classes))
+        _prepare_work_dir(work_dir, run_key(frames, model_id, config, classes, cameras))
         for c in range(len(chunks)):
             part = _load_part(work_dir, c, [paths[i] for i in chunks[c]])
             if part is not None:
@@ -450,6 +473,8 @@ def detect(
         reused_chunks=reused,
         offsets="none" if config.boxes_only else source,
         runtime=getattr(dense, "name", "torch"),
+        camera="" if config.boxes_only else cameras.describe(),
+        cameras=cameras.metadata(),
     )
     meta = detect_metadata(roots, model_path, model_id, config, summary)
     return StageResult("detect", table, summary, meta)

@@ -12,7 +12,9 @@ still defined when anything was predicted or annotated (with predictions but no 
 0). The error statistics are over the TPs' Haversine distances (metres): mean, standard
 deviation (population, ddof = 0, so a single TP has 0), median and 90th percentile (linear
 interpolation); ``None`` without TPs. ``label_accuracy`` is the share of TPs whose predicted
-label equals the truth label (meaningful in the default class-agnostic matching).
+label equals the truth label (meaningful in the default class-agnostic matching); the
+inventory's figures (side, facing, ellipses, posts; ``label_confusion`` overall only) are
+defined in :mod:`signhunter.evaluate.inventory`.
 
 Per class, TPs and FNs count under the truth sign's label and FPs under the predicted label,
 so per-class recall is over the truth signs of that class.
@@ -25,9 +27,11 @@ import json
 import numpy as np
 import pandas as pd
 
+from signhunter.evaluate.inventory import RATIO_KEYS as INVENTORY_RATIO_KEYS
+from signhunter.evaluate.inventory import inventory_summary, label_confusion
 from signhunter.evaluate.matching import FN, FP, TP
 
-RATIO_KEYS = ("precision", "recall", "f1", "label_accuracy")
+RATIO_KEYS = ("precision", "recall", "f1", "label_accuracy") + INVENTORY_RATIO_KEYS
 METRE_KEYS = ("error_mean_m", "error_std_m", "error_median_m", "error_p90_m")
 
 
@@ -60,6 +64,7 @@ def summarize(matches: pd.DataFrame) -> dict:
         "f1": _ratio(2 * tp, 2 * tp + fp + fn),
         "label_accuracy": _ratio(int(label_ok.fillna(False).astype(bool).sum()), tp),
         **stats,
+        **inventory_summary(matches),
     }
 
 
@@ -71,6 +76,7 @@ def class_of(matches: pd.DataFrame) -> pd.Series:
 def compute_metrics(matches: pd.DataFrame) -> dict:
     """Overall summary plus ``per_class`` and ``per_segment`` summaries (sorted keys)."""
     out = summarize(matches)
+    out["label_confusion"] = label_confusion(matches)
     classes = class_of(matches).astype(str)
     out["per_class"] = {str(c): summarize(matches[classes == c]) for c in sorted(set(classes))}
     segments = matches["segment"].astype(str)
@@ -88,6 +94,8 @@ def _rounded(value, key: str = ""):
             return round(value, 6)
         if key.endswith("_m"):
             return round(value, 4)  # 0.1 mm: far below any GPS error
+        if key.endswith("_deg"):
+            return round(value, 3)
     return value
 
 

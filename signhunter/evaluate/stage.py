@@ -7,6 +7,7 @@ from collections.abc import Iterable
 import pandas as pd
 
 from signhunter.evaluate.config import EvaluateConfig
+from signhunter.evaluate.inventory import add_inventory_columns
 from signhunter.evaluate.matching import match_signs
 from signhunter.evaluate.metrics import compute_metrics, summarize
 from signhunter.evaluate.truth import truth_signs
@@ -21,6 +22,7 @@ def evaluate(
     config: EvaluateConfig | None = None,
     truth_segments: Iterable[str] | None = None,
     source: str = "<signs>",
+    truth_inventory: pd.DataFrame | None = None,
 ) -> StageResult[dict]:
     """The ``evaluate`` stage: match ``signs`` (a ``signs`` table) against the truth in
     ``annotations``.
@@ -32,6 +34,9 @@ def evaluate(
     summary the metrics dict (:func:`compute_metrics` plus ``radius_m``, ``match_class``,
     ``segments_missing_truth`` and ``n_segments``; ``metrics.json``). Never raises for empty
     inputs: no truth signs give tp = 0, recall None; no predictions give precision None.
+    ``truth_inventory``: a synthetic world's ``truth_signs`` table (posts, slots, facings) for
+    the inventory figures (:mod:`signhunter.evaluate.inventory`); without it those that need
+    it are None.
     """
     config = config or EvaluateConfig()
     pred = to_pandas(to_arrow(signs, SIGNS, source))
@@ -41,6 +46,7 @@ def evaluate(
         covered |= set(map(str, truth_segments))
     missing = sorted(set(map(str, pred["segment"])) - covered)
     matches = match_signs(pred, truth, config.radius_m, config.match_class)
+    matches = add_inventory_columns(matches, pred, truth, truth_inventory)
     metrics = compute_metrics(matches)
     for seg in sorted(covered - set(metrics["per_segment"])):  # truth segments with nothing
         metrics["per_segment"][seg] = summarize(matches.iloc[:0])

@@ -34,6 +34,12 @@ GPS_LATITUDE_REF, GPS_LATITUDE, GPS_LONGITUDE_REF, GPS_LONGITUDE = 1, 2, 3, 4
 GPS_STATUS, GPS_IMG_DIRECTION_REF, GPS_IMG_DIRECTION = 9, 16, 17
 # Exif IFD tags
 DATETIME_ORIGINAL, SUBSEC_TIME_ORIGINAL = 36867, 37521
+# the lens (signhunter.detect.camera turns them into a focal length in pixels)
+FOCAL_LENGTH, FOCAL_LENGTH_35MM = 37386, 41989  # mm; mm of a 36 x 24 mm film frame
+FOCAL_PLANE_X_RESOLUTION, FOCAL_PLANE_RESOLUTION_UNIT = 41486, 41488  # pixels per unit
+PIXEL_X_DIMENSION = 40962  # the width the focal-plane resolution refers to
+# FocalPlaneResolutionUnit: 2 inch (the default), 3 centimetre; 4 mm and 5 um are in use too
+PLANE_UNIT_MM = {1: 25.4, 2: 25.4, 3: 10.0, 4: 1.0, 5: 0.001}
 
 
 @dataclass(frozen=True)
@@ -190,6 +196,56 @@ def read_exif_info(path: str | Path) -> ExifInfo:
         taken=_taken(exif_ifd),
         problems=tuple(problems),
         gps_problem=gps_problem,
+    )
+
+
+@dataclass(frozen=True)
+class ExifLens:
+    """A photo's lens tags (None where absent or unusable): ``focal_35mm`` (mm, the
+    FocalLengthIn35mmFilm), ``focal_mm`` (FocalLength), ``plane_px_per_mm`` (the
+    FocalPlaneXResolution in pixels per mm) and ``plane_width_px`` (PixelXDimension: the image
+    width that resolution counts in; None: the photo's own)."""
+
+    width: int
+    height: int
+    focal_35mm: float | None = None
+    focal_mm: float | None = None
+    plane_px_per_mm: float | None = None
+    plane_width_px: int | None = None
+
+
+def _positive(value) -> float | None:
+    try:
+        v = _ratio(value)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return None
+    return v if math.isfinite(v) and v > 0 else None
+
+
+def read_exif_lens(path: str | Path) -> ExifLens:
+    """The lens tags of a photo's header; InputError for a missing or unreadable image."""
+    from signhunter.io.images import open_header
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError("image not found", path)
+    with open_header(path, path) as im:
+        width, height = im.size
+        try:
+            tags = im.getexif().get_ifd(EXIF_IFD)
+        except (OSError, ValueError, SyntaxError) as err:
+            raise InputError(f"cannot read the EXIF header ({err})", path) from None
+    res = _positive(tags.get(FOCAL_PLANE_X_RESOLUTION))
+    unit = tags.get(FOCAL_PLANE_RESOLUTION_UNIT, 2)
+    unit_mm = PLANE_UNIT_MM.get(int(unit) if isinstance(unit, int) else 2)
+    plane_w = tags.get(PIXEL_X_DIMENSION)
+    return ExifLens(
+        width=int(width),
+        height=int(height),
+        focal_35mm=_positive(tags.get(FOCAL_LENGTH_35MM)),
+        focal_mm=_positive(tags.get(FOCAL_LENGTH)),
+        plane_px_per_mm=None if res is None or unit_mm is None else res / unit_mm,
+        plane_width_px=int(plane_w) if isinstance(plane_w, int) and plane_w > 0 else None,
     )
 
 

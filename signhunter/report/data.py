@@ -26,6 +26,7 @@ import numpy as np
 import pandas as pd
 
 from signhunter.errors import InputError
+from signhunter.report.changes_map import read_scores
 from signhunter.report.config import ReportConfig
 from signhunter.report.frames import FrameKey, select_frames
 from signhunter.tables import read_table
@@ -36,6 +37,8 @@ TRACKS_FILE = "tracks.parquet"
 MATCHES_FILE = "matches.parquet"
 METRICS_FILE = "metrics.json"
 ANNOTATIONS_FILE = "annotations.parquet"
+CHANGES_FILE = "changes.parquet"  # a year of a multi-year run: the changes since the year before
+CHANGES_SCORES_FILE = "changes.json"
 
 # the files the page reports as missing when absent, in the order of the pipeline
 OPTIONAL_FILES = (DETECTIONS_FILE, TRACKS_FILE, METRICS_FILE, MATCHES_FILE)
@@ -72,6 +75,9 @@ class RunData:
     frames: tuple[FrameImage, ...] = ()
     missing: tuple[str, ...] = ()
     problems: tuple[str, ...] = ()
+    # a year of a multi-year run: the changes since the year before (signhunter.changes.years)
+    changes: pd.DataFrame | None = None
+    changes_scores: dict | None = None
 
     @property
     def segments(self) -> list[str]:
@@ -117,6 +123,9 @@ def load_run(
         raise InputError("no such file", ann_path)
     truth = read_table(ann_path, "annotations") if ann_path.exists() else None
     truth_source = str(ann_path) if truth is not None else ""
+    changes = optional(CHANGES_FILE, "changes")
+    scores_path = run_dir / CHANGES_SCORES_FILE
+    changes_scores = read_scores(scores_path) if scores_path.exists() else None
 
     missing = tuple(
         n
@@ -149,6 +158,8 @@ def load_run(
         frames=tuple(frames),
         missing=missing,
         problems=tuple(problems),
+        changes=changes,
+        changes_scores=changes_scores,
     )
 
 

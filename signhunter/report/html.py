@@ -15,10 +15,12 @@ import numpy as np
 import pandas as pd
 
 from signhunter import __version__
+from signhunter.report.changes_map import changes_section
 from signhunter.report.config import ReportConfig
 from signhunter.report.data import MATCHES_FILE, METRICS_FILE, RunData
 from signhunter.report.figures import error_figure, per_class_figure
 from signhunter.report.frames import BOX_COLOURS, detection_outcomes, render_frame
+from signhunter.report.inventory import inventory_section
 from signhunter.report.map import COLOURS, map_points, map_svg
 
 METRIC_ROWS = (  # (key, row name, kind) of the end-to-end table, after the paper's Table
@@ -77,8 +79,10 @@ def build_report(run: RunData, config: ReportConfig | None = None) -> str:
         _errors_section(run, config),
         "<h2>Per class</h2>",
         _class_section(run),
+        inventory_section(run.signs, run.metrics),
         "<h2>Map</h2>",
         _maps_section(run, config),
+        changes_section(run.changes, run.changes_scores, config.map_width_px, config.map_height_px),
         "<h2>Frames</h2>",
         _frames_section(run, config),
         "</body></html>",

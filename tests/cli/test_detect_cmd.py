@@ -175,3 +175,49 @@ def test_a_second_detect_into_the_same_output_is_refused(trained, tmp_path):
         r = runner.invoke(build_app(), ["detect", str(root), "-o", str(out), "--model", str(model)])
     assert r.exit_code == 1 and "is writing d.parquet" in r.output
     assert len(r.output.strip().splitlines()) == 1 and not out.exists()
+
+
+@pytest.fixture(scope="module")
+def tiny_world(tmp_path_factory):
+    root = tmp_path_factory.mktemp("camera_world")
+    world_mod.write_world(root, n_segments=1, n_frames=2)
+    return root
+
+
+@pytest.mark.slow
+def test_detect_names_the_camera_it_assumed_and_records_it(tiny_world, tmp_path):
+    """The shipped model on a tiny world: the summary says which camera and where from; the
+    table's metadata holds it."""
+    from signhunter.tables import read_table
+
+    base = ["detect", str(tiny_world), "--workers", "0", "--score-threshold", "0.05"]
+    out = tmp_path / "d.parquet"
+    r = runner.invoke(build_app(), [*base, "-o", str(out), "--hfov", "90"])
+    assert r.exit_code == 0, r.output
+    assert "camera 90.0 deg, f 96 px at 192x108 from --hfov" in r.output
+    cam = read_table(out, "detections").attrs["signhunter"]["cameras"]["seg0"]
+    assert cam["fx"] == pytest.approx(96.0) and cam["source"] == "--hfov"
+
+    f = tmp_path / "camera.json"
+    f.write_text(json.dumps({"width": 1920, "height": 1080, "fx": 1000}))
+    r = runner.invoke(build_app(), [*base, "-o", str(tmp_path / "e.parquet"), "--camera", str(f)])
+    assert r.exit_code == 0, r.output
+    assert "f 100 px at 192x108 from --camera" in r.output  # scaled to the frames
+    none = runner.invoke(build_app(), [*base, "-o", str(tmp_path / "n.parquet")])
+    assert none.exit_code == 0, none.output
+    assert "camera 65.0 deg, f 151 px at 192x108: the trained one, none given" in none.output
+
+
+def test_a_bad_camera_is_one_line_before_any_work(tiny_world, tmp_path):
+    f = tmp_path / "camera.json"
+    f.write_text(json.dumps({"width": 1920, "height": 1080, "fx": 0}))
+    argv = ["detect", str(tiny_world), "--workers", "0", "-o", str(tmp_path / "d.parquet")]
+    r = runner.invoke(build_app(), [*argv, "--camera", str(f)])
+    assert r.exit_code == 1 and len(r.output.strip().splitlines()) == 1
+    assert f"{f}: bad camera file: fx: expected a finite number > 0, got 0" in " ".join(
+        r.output.split()
+    )
+    both = runner.invoke(build_app(), [*argv, "--hfov", "90", "--camera", str(f)])
+    assert both.exit_code == 2 and "not both" in both.output
+    wide = runner.invoke(build_app(), [*argv, "--hfov", "180"])
+    assert wide.exit_code == 2 and "expected degrees between 1 and 179" in wide.output

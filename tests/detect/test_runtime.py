@@ -224,7 +224,9 @@ def test_without_the_package_the_runtime_says_how_to_install(tmp_path, monkeypat
     from signhunter.errors import ConfigError
 
     monkeypatch.setitem(sys.modules, "onnxruntime", None)  # import fails
-    with pytest.raises(ConfigError, match=r"pip install 'signhunter\[runtime\]'"):
+    with pytest.raises(
+        ConfigError, match="needs the onnxruntime package: pip install onnx onnxruntime"
+    ):
         load_runtime("onnx", tiny_model, tmp_path)
     with pytest.raises(ConfigError, match="runs on the CPU"):
         load_runtime("openvino", tiny_model, tmp_path, device="cuda")

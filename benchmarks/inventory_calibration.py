@@ -1,0 +1,170 @@
+"""Choose the inventory's constants (signhunter/weights/condense/inventory.json) on one world.
+
+    .venv/bin/python -m benchmarks.inventory_calibration TRACKS TRUTH [--write]
+
+``TRACKS``: a tracks table (``signhunter track``) of a synthetic world that no model was trained
+on and no other default was chosen on (data/val); ``TRUTH``: that world's folder (its
+annotations and ``truth/signs.parquet``). The tracks are condensed once with the defaults; then
+each inventory constant is varied alone over a small grid and the signs are scored end to end
+(15 m, :mod:`signhunter.evaluate.inventory`):
+
+- ``label_near_px`` (the label vote's nearness scale; 0: no nearness), by TP label accuracy;
+- ``facing_model``, by the median facing error;
+- ``post_radius_m`` and ``post_min_overlap``, by the post grouping accuracy;
+- ``gps_sigma_m`` (the covariance's floor), by how close the 50 % coverage comes to 0.5 once
+  ``ellipse_scale`` is set so that exactly 90 % of the TPs fall in their 90 % ellipse (the 0.9
+  quantile of their unscaled d^2 over -2 ln 0.1).
+
+Prints every figure; ``--write`` stores the chosen constants, with the figures and this
+command as provenance, in the shipped file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import numpy as np
+
+from signhunter.condense.config import CondenseConfig
+from signhunter.condense.inventory import (
+    INVENTORY_COLUMNS,
+    InventoryParams,
+    add_inventory,
+    default_inventory_path,
+    load_inventory,
+)
+from signhunter.condense.stage import condense
+from signhunter.condense.stitch import stitch_tracks
+from signhunter.evaluate.inventory import CHI2_2, read_truth_inventory, truth_inventory_file
+from signhunter.evaluate.stage import evaluate
+from signhunter.io.segments import read_survey
+from signhunter.tables import TRACKS, read_table, to_arrow, to_pandas
+
+NEAR_PX = (0.0, 10.0, 20.0, 30.0, 50.0, 80.0, 150.0)
+POST_RADII = (1.5, 3.0, 5.0, 8.0)
+POST_OVERLAPS = (0.3, 0.5, 0.7)
+GPS_SIGMAS = (0.0, 1.0, 2.0, 3.0, 4.0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("tracks")
+    ap.add_argument("truth")
+    ap.add_argument("--write", action="store_true")
+    args = ap.parse_args(argv)
+    config = CondenseConfig()
+    tracks = to_pandas(to_arrow(read_table(args.tracks, "tracks"), TRACKS, args.tracks))
+    survey = read_survey([Path(args.truth)])
+    annotations, seg_names = survey.annotations, [s.name for s in survey.segments]
+    inv_file = truth_inventory_file(args.truth)
+    truth_inv = read_truth_inventory(inv_file) if inv_file else None
+    base_params = replace(load_inventory(), ellipse_scale=1.0)
+    kept = condense(tracks, config, inventory=base_params).table
+    stitched, _ = stitch_tracks(tracks, config)
+    base = kept.drop(columns=[c for c in INVENTORY_COLUMNS if c in kept.columns])
+    # the label condense had before the inventory vote: the score-weighted mode of the method
+    before = evaluate(
+        kept.assign(label=_method_labels(stitched, base, config)),
+        annotations,
+        truth_segments=seg_names,
+        truth_inventory=truth_inv,
+    ).summary
+
+    def score(params: InventoryParams):
+        signs = add_inventory(stitched, base, params, config)
+        return evaluate(signs, annotations, truth_segments=seg_names, truth_inventory=truth_inv)
+
+    figures: dict = {"signs": len(base), "label_accuracy_before": before["label_accuracy"]}
+    print(
+        f"{len(base)} signs; TP label accuracy with the method's label: "
+        f"{before['label_accuracy']:.4f} (tp {before['tp']})"
+    )
+    chosen = base_params
+    acc = {h: score(replace(chosen, label_near_px=h)).summary["label_accuracy"] for h in NEAR_PX}
+    for h, a in acc.items():
+        print(f"label_near_px {h:6.1f}: label accuracy {a:.4f}")
+    chosen = replace(chosen, label_near_px=max(NEAR_PX, key=lambda h: (acc[h], -h)))
+    figures["label_accuracy"] = acc[chosen.label_near_px]
+    fac = {}
+    for model in ("heading", "bearing"):
+        fac[model] = score(replace(chosen, facing_model=model)).summary["facing_error_median_deg"]
+        print(f"facing_model {model}: median facing error {fac[model]:.2f} deg")
+    chosen = replace(chosen, facing_model=min(fac, key=fac.get))
+    figures["facing_error_median_deg"] = fac[chosen.facing_model]
+    posts = {}
+    for r in POST_RADII:
+        for o in POST_OVERLAPS:
+            s = score(replace(chosen, post_radius_m=r, post_min_overlap=o)).summary
+            posts[(r, o)] = s["post_grouping_accuracy"]
+            print(
+                f"post_radius_m {r:4.1f} overlap {o:.1f}: grouping "
+                f"{_f(s['post_grouping_accuracy'])}"
+                f" (pairs recall {_f(s['post_pair_recall'])}, precision "
+                f"{_f(s['post_pair_precision'])})"
+            )
+    best = max(posts, key=lambda k: (posts[k], -k[0], k[1]))
+    chosen = replace(chosen, post_radius_m=best[0], post_min_overlap=best[1])
+    figures["post_grouping_accuracy"] = posts[best]
+    ell = {}
+    for g in GPS_SIGMAS:
+        result = score(replace(chosen, gps_sigma_m=g))
+        d2 = result.table.loc[result.table["outcome"] == "TP", "ellipse_d2"].to_numpy(np.float64)
+        d2 = d2[np.isfinite(d2)]
+        k = float(np.quantile(d2, 0.9) / CHI2_2[90])
+        cov50 = float((d2 / k <= CHI2_2[50]).mean())
+        ell[g] = (k, cov50)
+        print(f"gps_sigma_m {g:.1f}: ellipse_scale {k:.4f}, then 50 % coverage {cov50:.4f}")
+    g = min(GPS_SIGMAS, key=lambda g: (abs(ell[g][1] - 0.5), g))
+    chosen = replace(chosen, gps_sigma_m=g, ellipse_scale=round(ell[g][0], 4))
+    final = score(chosen).summary
+    figures.update(
+        {
+            k: final[k]
+            for k in (
+                "ellipse_coverage_50",
+                "ellipse_coverage_90",
+                "side_accuracy",
+                "label_accuracy",
+            )
+        }
+    )
+    print("chosen:", json.dumps(asdict(chosen)))
+    print("figures:", json.dumps(figures))
+    if args.write:
+        path = default_inventory_path()
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc["params"] = asdict(chosen)
+        doc["provenance"] = {
+            "command": "python -m benchmarks.inventory_calibration " + " ".join(sys.argv[1:]),
+            "chosen_on": f"{args.truth} with {args.tracks}",
+            "figures": figures,
+        }
+        path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+        print(f"wrote {path}")
+    return 0
+
+
+def _method_labels(stitched, signs, config):
+    from signhunter.condense.base import Track
+    from signhunter.condense.methods import get_condenser
+
+    method = get_condenser(config.method)
+    groups = {int(k): g for k, g in stitched.groupby("track_id", sort=False)}
+    return [
+        method.estimate(
+            Track.from_frame(int(s.sign_id), str(s.segment), groups[int(s.sign_id)]), config
+        ).label
+        for s in signs.itertuples(index=False)
+    ]
+
+
+def _f(v) -> str:
+    return "-" if v is None else f"{v:.3f}"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

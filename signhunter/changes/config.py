@@ -1,0 +1,86 @@
+"""The change detector's settings, declared once; the CLI maps its options onto these fields.
+
+Where each default comes from (docs/changes.md):
+
+* ``level`` 0.99: the chi-square level of the "same place" test. A sign whose two positions
+  differ by less than the 99 % ellipse of their combined uncertainty is *not* moved; one in a
+  hundred unchanged signs is called moved when the uncertainties are right.
+* ``sigma_m`` 2.0 m: the per-axis sigma of a sign's position where the table carries no
+  covariance; the synthetic world's GPS bias (OU, sd 2 m, docs/synth.md) is what no averaging
+  over a track removes. With ``spread_m`` and ``n_views`` the variance grows by
+  ``spread_m**2 / n_views`` (the standard error of the track's mean).
+* ``floor_m``: added (squared, on both axes) to a covariance a table carries: what a sign's
+  own covariance leaves out (the survey's GPS bias, the range bias its views share). Chosen on
+  the held-out ``data/test`` segments (docs/changes.md): there the shipped pipeline's own
+  covariances put 59 % of the true errors inside their 95 % ellipse; with the floor, the
+  figure the chi-square law promises.
+* ``gate_m`` 25 m: two signs of the same label farther apart than this are never one sign
+  (a post moved across a driveway or to the next pole is still the same sign; beyond, it is
+  one sign removed and another added).
+* ``facing_gate_deg`` 90: signs whose faces point more than this apart serve different
+  directions and are never paired (used when both tables carry ``facing_deg``).
+* ``align``: remove each road's survey-to-survey offset (the median displacement of the
+  same-label pairs, ``min_align_pairs`` of them at least) before testing for movement; a
+  GPS bias that stays for a whole drive shifts every sign of a survey alike.
+* ``min_label_score`` 0.5: with ``label_score`` in both tables, a label change between two
+  signs either of which scores below this is not trusted: the pair is judged by position only.
+* ``coverage_m`` 50 m: with the camera poses of the other survey (its detections), a sign left
+  without a partner is ``unsurveyed`` instead of removed (or added) unless one of that survey's
+  frames had it in view within this many metres ahead (:mod:`signhunter.changes.coverage`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from signhunter.errors import ConfigError
+
+CHANGE_TYPES = ("unchanged", "moved", "replaced", "added", "removed")
+# a sign one survey has and the other's camera never had in view: no change can be told
+UNSURVEYED = "unsurveyed"
+PAIRED = ("unchanged", "moved", "replaced")
+SLOT_COST = 1.0  # a pair of different slots (both known) costs this much more
+
+
+def _positive(name: str, value) -> None:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or value <= 0
+    ):
+        raise ConfigError(f"changes: {name} must be a positive number, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ChangesConfig:
+    level: float = 0.99
+    sigma_m: float = 2.0
+    floor_m: float = 2.5
+    gate_m: float = 25.0
+    facing_gate_deg: float = 90.0
+    align: bool = True
+    min_align_pairs: int = 3
+    min_label_score: float = 0.5
+    coverage_m: float = 50.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.level, (int, float)) and 0.0 < self.level < 1.0):
+            raise ConfigError(f"changes: the level must lie in (0, 1), got {self.level!r}")
+        if not (isinstance(self.floor_m, (int, float)) and math.isfinite(self.floor_m)) or (
+            self.floor_m < 0
+        ):
+            raise ConfigError(f"changes: floor_m must be >= 0 metres, got {self.floor_m!r}")
+        for name in ("sigma_m", "gate_m", "facing_gate_deg", "coverage_m"):
+            _positive(name, getattr(self, name))
+        if not isinstance(self.min_align_pairs, int) or self.min_align_pairs < 1:
+            raise ConfigError(
+                f"changes: min_align_pairs must be a positive integer, got {self.min_align_pairs!r}"
+            )
+
+    @property
+    def threshold(self) -> float:
+        """The chi-square quantile of 2 degrees of freedom at ``level``: ``-2 ln(1 - level)``
+        (9.21 at 0.99, 5.99 at 0.95)."""
+        return -2.0 * math.log(1.0 - self.level)

@@ -1,0 +1,46 @@
+"""Whether a survey could have seen a place: the camera poses of its frames.
+
+A sign that one survey has and the other lacks is a change only where the other survey's
+camera passed it. ``synth --years`` drives each year from a slightly different start for a
+slightly different length, and a real survey may stop short or take another turn: a sign
+beyond the end of a drive is not removed, it was not surveyed. A place is *covered* by a survey
+when one of its frames has it ahead of the camera, between :data:`MIN_AHEAD_M` and
+``ahead_m`` metres along the heading and inside the horizontal field of view
+(:data:`HALF_FOV_DEG` either side: the synthetic camera's 65 degrees). The frames are those
+of the survey's detections table (every frame with a detection; the camera's path where
+signs are).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from signhunter.geo import HAVERSINE_R
+
+MIN_AHEAD_M = 5.0  # nearer than this, a sign leaves the frame (annotate.py's 5 m)
+HALF_FOV_DEG = 32.5
+
+
+def cameras_of(detections: pd.DataFrame) -> pd.DataFrame:
+    """One row per frame with a pose: ``segment, camera_lat, camera_lon, camera_heading``."""
+    cols = ["segment", "frame", "camera_lat", "camera_lon", "camera_heading"]
+    cams = detections[cols].dropna().drop_duplicates(["segment", "frame"])
+    return cams.drop(columns="frame").reset_index(drop=True)
+
+
+def covered(lat: np.ndarray, lon: np.ndarray, cameras: pd.DataFrame, ahead_m: float) -> np.ndarray:
+    """Per place (``lat``, ``lon`` arrays): whether any camera of ``cameras`` had it in view."""
+    lat, lon = np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64)
+    if not len(lat) or cameras.empty:
+        return np.zeros(len(lat), dtype=bool)
+    c_lat = cameras["camera_lat"].to_numpy(np.float64)
+    c_lon = cameras["camera_lon"].to_numpy(np.float64)
+    h = np.radians(cameras["camera_heading"].to_numpy(np.float64))
+    north = np.radians(lat[:, None] - c_lat[None, :]) * HAVERSINE_R
+    east = np.radians(lon[:, None] - c_lon[None, :]) * HAVERSINE_R * np.cos(np.radians(c_lat))
+    forward = east * np.sin(h) + north * np.cos(h)
+    side = east * np.cos(h) - north * np.sin(h)
+    seen = (forward >= MIN_AHEAD_M) & (forward <= ahead_m)
+    seen &= np.abs(side) <= forward * np.tan(np.radians(HALF_FOV_DEG))
+    return seen.any(axis=1)

@@ -1,0 +1,263 @@
+"""``signhunter changes`` (two surveys' signs in, a changes table out) and
+``signhunter evaluate-changes`` (a changes table against a synthetic world's truth)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from signhunter.changes.config import CHANGE_TYPES, UNSURVEYED, ChangesConfig
+from signhunter.cli.common import handle_errors, stderr_console
+from signhunter.evaluate.config import DEFAULT_RADIUS_M
+
+_D = ChangesConfig()
+
+
+def register(app: typer.Typer) -> None:
+    app.command("changes")(changes_command)
+    app.command("evaluate-changes")(evaluate_changes_command)
+
+
+@handle_errors
+def changes_command(
+    old: str = typer.Argument(..., help="The older survey's signs table (Parquet)."),
+    new: str = typer.Argument(..., help="The newer survey's signs table (Parquet)."),
+    output: str | None = typer.Option(
+        None,
+        "-o",
+        "--output",
+        help="Where to write the changes table; standard output when it is piped.",
+    ),
+    level: float = typer.Option(
+        _D.level,
+        "--level",
+        help="Chi-square level of the same-place test (2 degrees of freedom): two positions "
+        "inside this ellipse of their summed covariances are one place.",
+    ),
+    sigma: float = typer.Option(
+        _D.sigma_m,
+        "--sigma",
+        help="Per-axis position sigma (m) of a sign without covariance columns (grown by "
+        "spread_m^2 / n_views where the table has them).",
+    ),
+    gate: float = typer.Option(
+        _D.gate_m, "--gate", help="Signs of one label farther apart (m) are never one sign."
+    ),
+    align: bool = typer.Option(
+        _D.align,
+        "--align/--no-align",
+        help="Remove each road's survey-to-survey offset (median displacement of the "
+        "same-label pairs) before testing for movement.",
+    ),
+    coverage: bool = typer.Option(
+        True,
+        "--coverage/--no-coverage",
+        help="With detections.parquet beside a signs table (a run folder): a sign the other "
+        "survey's camera never had in view is unsurveyed, not removed or added.",
+    ),
+) -> None:
+    """Pair two surveys of the same roads and classify every sign: unchanged, moved, replaced,
+    added or removed.
+
+    Roads pair by segment name without a leading year folder (2013/seg_000 is seg_000);
+    signs of different roads are never paired. A sign moved by less than its position
+    uncertainty (a Mahalanobis test on the two positions, with the signs' covariances where the
+    tables carry cov_ee_m2, cov_en_m2, cov_nn_m2) is unchanged.
+    """
+    from signhunter.changes.stage import detect_changes
+    from signhunter.tables import read_table, resolve_output
+
+    config = ChangesConfig(level=level, sigma_m=sigma, gate_m=gate, align=align)
+    dest = resolve_output(output, "changes table")
+    old_df, new_df = read_table(old, "signs"), read_table(new, "signs")
+    cams = [cameras_beside(p) if coverage else None for p in (old, new)]
+    result = detect_changes(
+        old_df, new_df, config, old, new, old_cameras=cams[0], new_cameras=cams[1]
+    )
+    where = result.write(dest)
+    render_changes(result.summary, stderr_console(), where)
+
+
+def cameras_beside(signs_path: str):
+    """The camera poses of the ``detections.parquet`` beside a signs table, or None."""
+    if signs_path == "-":
+        return None
+    path = Path(signs_path).parent / "detections.parquet"
+    if not path.is_file():
+        return None
+    from signhunter.changes.coverage import cameras_of
+    from signhunter.tables import read_table
+
+    return cameras_of(read_table(path, "detections"))
+
+
+def render_changes(s, console, where: str = "") -> None:
+    """The closing lines of ``changes`` (and of each year pair of ``run``)."""
+    years = ""
+    if s.old_year is not None or s.new_year is not None:
+        years = f" {s.old_year or '?'} -> {s.new_year or '?'}"
+    kinds = (*CHANGE_TYPES, UNSURVEYED) if s.counts.get(UNSURVEYED) else CHANGE_TYPES
+    counts = ", ".join(f"{s.counts[k]} {k}" for k in kinds)
+    console.print(
+        f"changes{years}: {len(s.roads)} road(s): {counts}" + (f" -> {where}" if where else ""),
+        soft_wrap=True,
+    )
+    if s.fallback:
+        src = ", ".join(f"{n} from {k}" for k, n in s.uncertainty.items() if n)
+        why = (
+            f"no {', '.join(s.missing_columns)} column(s)"
+            if s.missing_columns
+            else "some rows without a usable covariance"
+        )
+        console.print(
+            f"position uncertainty: {why}, so fell back to the default sigma ({src})",
+            soft_wrap=True,
+        )
+    if s.coverage:
+        console.print(
+            f"coverage: the camera poses of the {' and '.join(s.coverage)} survey's detections "
+            f"({s.counts.get(UNSURVEYED, 0)} sign(s) unsurveyed)",
+            soft_wrap=True,
+        )
+    if s.shifts:
+        shift = ", ".join(
+            f"{r} {v['east_m']:+.1f} E {v['north_m']:+.1f} N m ({v['pairs']} pairs)"
+            for r, v in s.shifts.items()
+        )
+        console.print(f"survey offsets removed: {shift}", soft_wrap=True)
+    for label, roads in (("old", s.roads_only_old), ("new", s.roads_only_new)):
+        if roads:
+            console.print(
+                f"[yellow]warning:[/] {len(roads)} road(s) only in the {label} survey, left "
+                f"out: {', '.join(roads[:5])}" + (" ..." if len(roads) > 5 else ""),
+                soft_wrap=True,
+            )
+
+
+@handle_errors
+def evaluate_changes_command(
+    changes: str = typer.Argument(..., help="The changes table (Parquet); '-' reads stdin."),
+    truth: Path = typer.Option(
+        ...,
+        "--truth",
+        show_default=False,
+        help="The synthetic world (synth --years), or its truth/signs.parquet.",
+    ),
+    years: tuple[int, int] | None = typer.Option(
+        None,
+        "--years",
+        help="The two survey years (default: those the changes table records).",
+        show_default=False,
+    ),
+    radius: float = typer.Option(
+        DEFAULT_RADIUS_M,
+        "--radius",
+        help="A predicted sign matches a truth sign of its year within this many metres.",
+    ),
+    output: str | None = typer.Option(
+        None, "-o", "--output", help="metrics JSON; standard output when piped."
+    ),
+) -> None:
+    """Score a changes table against the truth of a synthetic world: precision and recall per
+    change type.
+
+    Each year's signs match that year's truth within the radius (as evaluate matches them); a
+    predicted change is right when its signs matched the physical sign(s) whose true change
+    it names (docs/changes.md).
+    """
+    from signhunter.changes.scoring import score_changes
+    from signhunter.changes.truth import read_truth_signs
+    from signhunter.errors import ConfigError
+    from signhunter.evaluate.config import EvaluateConfig
+    from signhunter.evaluate.metrics import metrics_json
+    from signhunter.tables import STDIO, atomic_write_text, read_table
+
+    EvaluateConfig(radius_m=radius)  # a bad radius fails first
+    out = None
+    if output is not None or not _stdout_is_terminal():
+        from signhunter.tables import resolve_output
+
+        out = resolve_output(output, "metrics")
+    table = read_table(changes, "changes")
+    meta = table.attrs.get("signhunter", {})
+    old_year, new_year = years or (meta.get("old_year"), meta.get("new_year"))
+    if old_year is None or new_year is None:
+        raise ConfigError(
+            f"{changes}: the changes table does not record its survey years: give --years OLD NEW"
+        )
+    truth_signs = read_truth_signs(truth)
+    metrics = score_changes(table, truth_signs, int(old_year), int(new_year), radius)
+    metrics["truth"] = str(truth)
+    text = metrics_json(metrics)
+    if out == STDIO:
+        typer.echo(text, nl=False)
+    elif out is not None:
+        atomic_write_text(Path(out), text)
+    render_scores(metrics, stderr_console(), "" if out in (None, STDIO) else out)
+
+
+def _stdout_is_terminal() -> bool:
+    import sys
+
+    return sys.stdout is None or sys.stdout.isatty()
+
+
+def _fmt(v) -> str:
+    return "-" if v is None else f"{v:.3f}"
+
+
+def render_scores(m: dict, console, where: str = "") -> None:
+    """The table of ``evaluate-changes``: per change type, predicted, right, truth, found,
+    precision and recall."""
+    from rich.table import Table
+
+    table = Table(
+        title=f"changes {m['old_year']} -> {m['new_year']} against the truth "
+        f"(signs within {m['radius_m']:g} m)",
+        title_justify="left",
+    )
+    for name in ("", "pred.", "right", "ign.", "truth", "found", "prec.", "recall", "F1"):
+        table.add_column(name, justify="left" if not name else "right")
+    for t in CHANGE_TYPES:
+        s = m["per_type"][t]
+        table.add_row(
+            t,
+            str(s["predicted"]),
+            str(s["right"]),
+            str(s["ignored"]),
+            str(s["truth"]),
+            str(s["found"]),
+            _fmt(s["precision"]),
+            _fmt(s["recall"]),
+            _fmt(s["f1"]),
+        )
+    console.print(table)
+    det = ", ".join(
+        f"{y}: precision {_fmt(d['precision'])} recall {_fmt(d['recall'])}"
+        for y, d in m["detection"].items()
+    )
+    console.print(f"signs against each year's truth: {det}" + (f" -> {where}" if where else ""))
+
+
+def render_years(summary, console) -> None:
+    """The closing lines of ``run`` over yearly surveys: each year's run, each pair's changes
+    and, with truth, their scores."""
+    for year, s in summary.runs.items():
+        m = s.metrics
+        scores = ""
+        if m is not None:
+            scores = (
+                f"; precision {_fmt(m['precision'])}, recall {_fmt(m['recall'])}, "
+                f"F1 {_fmt(m['f1'])}"
+            )
+        console.print(
+            f"{year}: {s.segments} segment(s), {s.frames} frames -> {s.detections} detections "
+            f"-> {s.tracks} tracks -> {s.signs} signs{scores}",
+            soft_wrap=True,
+        )
+    for pair, c in summary.changes.items():
+        render_changes(c, console, str(summary.run_dir / str(pair[1]) / "changes.parquet"))
+        if pair in summary.scores:
+            render_scores(summary.scores[pair], console)
+    console.print(f"run folder: {summary.run_dir} (one folder per year)")

@@ -1,0 +1,266 @@
+"""The inventory fields of each condensed sign: what a road-asset manager keeps per sign.
+
+Beyond the paper. After condensing and the sign filter, every sign gets (docs/condense.md,
+"Inventory fields"; the constants are data, :data:`INVENTORY_FILE`, chosen on data/val):
+
+``label``, ``label_score``, ``label_runner_up``, ``label_runner_up_score``
+    A vote over the track's detections. Detection i votes for its own label with
+    ``w_i = p_i * s_i * h_i / (h_i + h0)``: ``p_i`` the crop classifier's ``class_score``
+    (else the detection ``score``), ``s_i`` the "a sign is here" scores (``det_score *
+    sign_score``, 1 without them) and the nearness factor of its box height ``h_i`` in pixels
+    (a near crop is larger and sharper; ``h0`` = ``label_near_px``). The label with the largest
+    sum wins (ties: more votes, then the one seen last); ``label_score`` is its share of the
+    whole vote, ``label_runner_up`` the second label (null when there is none) and its share.
+``side``
+    ``left`` when the score-weighted mean of the detections' ``left_m`` is positive (the
+    camera frame: left of the heading is positive, docs/geodesy.md), else ``right``.
+``facing_deg``
+    The azimuth the sign's face points to, clockwise from north. A sign is read from in front,
+    so its face points back toward the cameras that saw it. ``facing_model`` ``heading``: the
+    score-weighted circular mean of ``camera_heading + 180`` (the face is square to the traffic
+    it serves); ``bearing``: the weighted circular mean of the bearings from the sign to each
+    camera (these lean toward the road by the lateral offset, most for near views).
+``first_seen``, ``last_seen``
+    The earliest and latest ``time`` (seconds) of the track's detections when the tracks table
+    has a ``time`` column; null otherwise (``first_frame``/``last_frame`` always exist).
+``cov_ee_m2``, ``cov_en_m2``, ``cov_nn_m2``
+    The position's 2-D covariance in metres east/north::
+
+        cov = k * (S + sum_i w_i C_i)
+        S   = sum_i w_i d_i d_i^T                         spread of the per-detection positions
+        C_i = (a r_i)^2 u_i u_i^T + (b r_i)^2 v_i v_i^T + g^2 I     one detection's own error
+
+    with ``w_i`` the weighted average's normalised weights (docs/condense.md), ``d_i`` detection
+    i's position minus the sign's, ``u_i``/``v_i`` the unit vectors along/across its ray,
+    ``r_i`` its range, ``a`` the range model's relative sigma (``range_rel_sigma``, the fused
+    size-prior and network sigma of signhunter/detect/ranging.py), ``b`` the bearing sigma in
+    radians, ``g`` the camera GPS sigma, and ``k`` (``ellipse_scale``) calibrated on data/val
+    so that the 90 % ellipse (Mahalanobis d^2 <= -2 ln 0.1) holds the true position 90 % of
+    the time.
+``post_id``, ``slot``
+    Signs on one post (:mod:`signhunter.condense.posts`).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from signhunter.condense.base import Track
+from signhunter.condense.config import CondenseConfig
+from signhunter.condense.weighted import detection_weights
+from signhunter.errors import ModelError
+from signhunter.geo import local_en
+
+INVENTORY_FILE = "condense/inventory.json"  # in signhunter/weights (package data)
+FACING_MODELS = ("heading", "bearing")
+
+# the columns :func:`add_inventory` writes beyond those condense had (label is replaced)
+INVENTORY_COLUMNS: dict[str, str] = {
+    "label_score": "float32",
+    "label_runner_up": "object",
+    "label_runner_up_score": "float32",
+    "side": "object",
+    "facing_deg": "float32",
+    "first_seen": "float64",
+    "last_seen": "float64",
+    "cov_ee_m2": "float64",
+    "cov_en_m2": "float64",
+    "cov_nn_m2": "float64",
+    "post_id": "int64",
+    "slot": "int32",
+}
+
+
+@dataclass(frozen=True)
+class InventoryParams:
+    """The inventory's constants (module docstring); read from :data:`INVENTORY_FILE`."""
+
+    label_near_px: float = 30.0
+    facing_model: str = "heading"
+    range_rel_sigma: float = 0.14
+    bearing_sigma_rad: float = 0.02
+    gps_sigma_m: float = 2.0
+    ellipse_scale: float = 1.0
+    post_radius_m: float = 1.5
+    post_min_overlap: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.facing_model not in FACING_MODELS:
+            raise ValueError(f"facing_model must be one of {FACING_MODELS}")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name != "facing_model" and not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{f.name} must be a finite number >= 0, got {v!r}")
+
+
+def default_inventory_path() -> Path:
+    from signhunter.weights import shipped
+
+    return shipped(INVENTORY_FILE)
+
+
+def load_inventory(path: str | Path | None = None) -> InventoryParams:
+    """The parameters in ``path`` (None: the shipped file); ModelError naming the file."""
+    path = Path(path) if path is not None else default_inventory_path()
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        if doc.get("kind") != "inventory":
+            raise ValueError(f"kind {doc.get('kind')!r}, expected 'inventory'")
+        return InventoryParams(**doc["params"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ModelError(f"not an inventory parameter file ({err})", path) from None
+
+
+# --------------------------------------------------------------------------- one sign
+
+
+def label_vote(labels, weights) -> tuple[str, float, str | None, float]:
+    """``(winner, its share, runner-up or None, its share)`` of a weighted vote.
+
+    ``weights``: each label's vote (already the product of probability and weight). Ties: more
+    votes, then the label seen last. All-zero weights count every vote as 1.
+    """
+    labels = np.asarray(labels, dtype=object)
+    w = np.asarray(weights, dtype=np.float64)
+    if not (np.isfinite(w).all() and w.sum() > 0):
+        w = np.ones(len(labels))
+    keys = []
+    for label in dict.fromkeys(labels.tolist()):
+        mask = labels == label
+        keys.append((float(w[mask].sum()), int(mask.sum()), int(np.flatnonzero(mask)[-1]), label))
+    keys.sort(reverse=True)
+    total = float(w.sum())
+    win = keys[0]
+    if len(keys) == 1:
+        return str(win[3]), win[0] / total, None, 0.0
+    return str(win[3]), win[0] / total, str(keys[1][3]), keys[1][0] / total
+
+
+def vote_weights(group: pd.DataFrame, params: InventoryParams) -> np.ndarray:
+    """Each detection's vote ``p * s * h / (h + h0)`` (module docstring), in ``group``'s order."""
+    p = group["class_score" if "class_score" in group else "score"].to_numpy(np.float64)
+    s = np.ones(len(group))
+    for name in ("det_score", "sign_score"):
+        if name in group:
+            s = s * group[name].to_numpy(np.float64)
+    h = np.maximum((group["y2"] - group["y1"]).to_numpy(np.float64), 0.0)
+    near = h / (h + params.label_near_px) if params.label_near_px > 0 else np.ones(len(group))
+    return p * s * near
+
+
+def side_of(left_m, weights) -> str:
+    """``left`` when the weighted mean lateral offset is positive, else ``right``."""
+    w = np.asarray(weights, dtype=np.float64)
+    return "left" if float(w @ np.asarray(left_m, dtype=np.float64)) > 0 else "right"
+
+
+def circular_mean_deg(angles_deg, weights) -> float:
+    """Weighted mean direction in [0, 360)."""
+    a = np.radians(np.asarray(angles_deg, dtype=np.float64))
+    w = np.asarray(weights, dtype=np.float64)
+    return float(np.degrees(np.arctan2(w @ np.sin(a), w @ np.cos(a))) % 360.0)
+
+
+def facing_of(track: Track, sign_lat: float, sign_lon: float, weights, model: str) -> float:
+    """The azimuth the sign faces (module docstring), degrees clockwise from north."""
+    if model == "heading":
+        return circular_mean_deg(track.heading + 180.0, weights)
+    east, north = local_en(sign_lat, sign_lon, track.cam_lat, track.cam_lon)
+    return circular_mean_deg(np.degrees(np.arctan2(east, north)), weights)
+
+
+def position_covariance(
+    track: Track, sign_lat: float, sign_lon: float, weights, params: InventoryParams
+) -> np.ndarray:
+    """The 2x2 east/north covariance of the sign's position, m^2 (module docstring)."""
+    w = np.asarray(weights, dtype=np.float64)
+    w = w / w.sum()
+    east, north = local_en(sign_lat, sign_lon, track.lat, track.lon)
+    d = np.stack([np.asarray(east, np.float64), np.asarray(north, np.float64)], axis=1)
+    spread = (d * w[:, None]).T @ d
+    b = np.radians(track.bearing_deg)
+    u = np.stack([np.sin(b), np.cos(b)], axis=1)  # along the ray (east, north)
+    v = np.stack([np.cos(b), -np.sin(b)], axis=1)  # across it
+    r = track.range_m
+    along = (params.range_rel_sigma * r) ** 2 * w
+    across = (params.bearing_sigma_rad * r) ** 2 * w
+    model = (u * along[:, None]).T @ u + (v * across[:, None]).T @ v
+    model = model + params.gps_sigma_m**2 * np.eye(2)
+    return params.ellipse_scale * (spread + model)
+
+
+def sign_fields(
+    group: pd.DataFrame,
+    segment: str,
+    sign_lat: float,
+    sign_lon: float,
+    params: InventoryParams,
+    config: CondenseConfig,
+) -> dict:
+    """Every per-sign inventory field of one track (its rows of the tracks table) but the
+    post's, and its ``label``."""
+    group = group.sort_values(["frame", "detection_id"], kind="stable")
+    track = Track.from_frame(0, segment, group)
+    label, share, runner, runner_share = label_vote(track.label, vote_weights(group, params))
+    w = detection_weights(track, config.weight_d0_m)
+    cov = position_covariance(track, sign_lat, sign_lon, w, params)
+    times = group["time"].to_numpy(np.float64) if "time" in group else np.array([np.nan])
+    times = times[np.isfinite(times)]
+    return {
+        "label": label,
+        "label_score": share,
+        "label_runner_up": runner,
+        "label_runner_up_score": runner_share,
+        "side": side_of(track.left, track.score),
+        "facing_deg": facing_of(track, sign_lat, sign_lon, track.score, params.facing_model),
+        "first_seen": float(times.min()) if len(times) else np.nan,
+        "last_seen": float(times.max()) if len(times) else np.nan,
+        "cov_ee_m2": float(cov[0, 0]),
+        "cov_en_m2": float(cov[0, 1]),
+        "cov_nn_m2": float(cov[1, 1]),
+    }
+
+
+# --------------------------------------------------------------------------- the table
+
+
+def add_inventory(
+    tracks: pd.DataFrame,
+    signs: pd.DataFrame,
+    params: InventoryParams | None = None,
+    config: CondenseConfig | None = None,
+) -> pd.DataFrame:
+    """``signs`` with the inventory columns (:data:`INVENTORY_COLUMNS`) and the voted ``label``.
+
+    ``tracks``: the stitched tracks (``track_id`` = ``sign_id``) with the ``tracks`` columns
+    (and ``class_score``, ``det_score``, ``sign_score``, ``time`` where they exist); ``signs``:
+    the signs to describe, after any filter (posts group only the signs kept).
+    """
+    from signhunter.condense.posts import group_posts
+
+    params = params or load_inventory()
+    config = config or CondenseConfig()
+    out = signs.copy()
+    if out.empty:
+        for name, dtype in INVENTORY_COLUMNS.items():
+            out[name] = pd.Series(dtype=dtype)
+        return out
+    groups = {int(k): g for k, g in tracks.groupby("track_id", sort=False)}
+    rows = [
+        sign_fields(
+            groups[int(s.sign_id)], str(s.segment), float(s.lat), float(s.lon), params, config
+        )
+        for s in out.itertuples(index=False)
+    ]
+    extra = pd.DataFrame(rows, index=out.index)
+    out["label"] = extra.pop("label").astype(object)
+    for name in extra.columns:
+        out[name] = extra[name]
+    post_id, slot = group_posts(tracks, out, params)
+    out["post_id"], out["slot"] = post_id, slot
+    return out.astype({k: v for k, v in INVENTORY_COLUMNS.items() if v != "object"})

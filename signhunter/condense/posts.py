@@ -1,0 +1,101 @@
+"""Signs on one post: a ``post_id`` shared by them and a ``slot`` (0 at the top).
+
+Beyond the paper. Two condensed signs of one segment are on one post when
+
+- their positions lie within ``post_radius_m`` of each other, and
+- they were seen together and stacked: in at least half of the frames where both were
+  detected, their boxes overlap horizontally by at least ``post_min_overlap`` of the narrower
+  box (one above the other, not side by side).
+
+Posts are the connected groups of such pairs (union-find). Within a post the slot is the
+number of members that are above a member in most of their shared frames (box centre higher
+in the image), counted from the top; ties by the mean box centre, then by sign id. A sign
+alone is its own post, slot 0. ``post_id`` numbers the posts in the order of their first
+sign in the table (segment, first frame), from 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from signhunter.geo import haversine_m
+
+
+def _boxes(tracks: pd.DataFrame, ids: np.ndarray) -> dict[int, pd.DataFrame]:
+    """Per sign id: one box per frame (the frame's first detection), indexed by frame."""
+    t = tracks[tracks["track_id"].isin(ids)].sort_values(["frame", "detection_id"])
+    t = t.drop_duplicates(["track_id", "frame"])
+    cols = ["frame", "x1", "y1", "x2", "y2"]
+    return {int(k): g[cols].set_index("frame") for k, g in t.groupby("track_id", sort=False)}
+
+
+def stacked(a: pd.DataFrame, b: pd.DataFrame, min_overlap: float) -> tuple[bool, int]:
+    """``(stacked, a_above_b)``: whether boxes ``a`` and ``b`` (per frame) stack in most shared
+    frames, and in how many of those ``a`` is the higher one minus those where ``b`` is."""
+    shared = a.index.intersection(b.index)
+    if not len(shared):
+        return False, 0
+    a, b = a.loc[shared], b.loc[shared]
+    overlap = np.minimum(a["x2"], b["x2"]) - np.maximum(a["x1"], b["x1"])
+    narrow = np.maximum(np.minimum(a["x2"] - a["x1"], b["x2"] - b["x1"]), 1e-6)
+    ok = (overlap / narrow).to_numpy() >= min_overlap
+    if ok.sum() * 2 < len(shared):
+        return False, 0
+    ya = ((a["y1"] + a["y2"]) / 2).to_numpy()[ok]
+    yb = ((b["y1"] + b["y2"]) / 2).to_numpy()[ok]
+    return True, int((ya < yb).sum() - (ya > yb).sum())
+
+
+def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.ndarray, np.ndarray]:
+    """``(post_id, slot)`` per row of ``signs`` (module docstring); ``tracks`` the stitched
+    tracks (``track_id`` = ``sign_id``)."""
+    n = len(signs)
+    ids = signs["sign_id"].to_numpy(np.int64)
+    boxes = _boxes(tracks, ids)
+    parent = list(range(n))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    above = np.zeros((n, n), dtype=np.int64)  # above[i, j] > 0: i over j
+    lat = signs["lat"].to_numpy(np.float64)
+    lon = signs["lon"].to_numpy(np.float64)
+    for idx in signs.groupby(signs["segment"].astype(str), sort=False).indices.values():
+        if len(idx) < 2:
+            continue
+        d = haversine_m(lat[idx, None], lon[idx, None], lat[None, idx], lon[None, idx])
+        for a, b in zip(*np.triu_indices(len(idx), k=1), strict=True):
+            if d[a, b] > params.post_radius_m:
+                continue
+            i, j = int(idx[a]), int(idx[b])
+            if ids[i] not in boxes or ids[j] not in boxes:
+                continue
+            ok, order = stacked(boxes[ids[i]], boxes[ids[j]], params.post_min_overlap)
+            if ok:
+                parent[root(j)] = root(i)
+                above[i, j], above[j, i] = order, -order
+    members: dict[int, list[int]] = {}
+    for i in range(n):
+        members.setdefault(root(i), []).append(i)
+    post_id = np.zeros(n, dtype=np.int64)
+    slot = np.zeros(n, dtype=np.int32)
+    for number, group in enumerate(sorted(members.values(), key=min)):
+        post_id[group] = number
+        if len(group) == 1:
+            continue
+        wins = {i: int((above[i, group] > 0).sum()) for i in group}
+        centre = {i: _mean_centre(boxes.get(int(ids[i]))) for i in group}
+        order = sorted(group, key=lambda i: (-wins[i], centre[i], int(ids[i])))
+        for k, i in enumerate(order):
+            slot[i] = k
+    return post_id, slot
+
+
+def _mean_centre(b: pd.DataFrame | None) -> float:
+    if b is None or b.empty:
+        return 0.0
+    return float(((b["y1"] + b["y2"]) / 2).mean())

@@ -1,0 +1,71 @@
+"""Camera-frame offsets of boxes seen by a camera other than the one the models were trained on.
+
+The size prior's ``K = h Z = f H`` (:mod:`signhunter.detect.ranging`) was fitted on the trained
+camera (:data:`~signhunter.detect.camera.TRAINED_FOCAL_PX`): under a camera of vertical focal
+length ``fy`` the same sign at the same range is ``fy / f_model`` times as tall, so
+``K_new = K * fy / f_model`` (done here by measuring the box height in the trained camera's
+pixels: ``h' = (y_bottom - y_top) * f_model`` in undistorted normalised coordinates, and
+``Z = K / h'``). The GPS subnet also learned its range from apparent size on the trained camera:
+its range is converted the same way, ``Z_net' = Z_net * fy / f_model`` (a box of the same pixel
+height is that much nearer or farther). The lateral offset of every source follows the range
+along the bearing ray of the box centre under the camera: ``left = -x Z`` with ``x = (u - cx) /
+fx`` after undistortion (:meth:`~signhunter.detect.camera.Camera.normalized`).
+
+For the trained camera (:meth:`~signhunter.detect.camera.Camera.is_trained`) nothing changes:
+:func:`camera_offsets` is :func:`signhunter.detect.ranging.apply_offsets`, byte for byte.
+Measured on worlds rendered at 50, 65 and 90 degrees: docs/results.md "Other cameras".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from signhunter.detect import ranging
+from signhunter.detect.camera import TRAINED_FOCAL_PX, Camera
+
+
+def box_geometry(camera: Camera, boxes) -> tuple[np.ndarray, np.ndarray]:
+    """``(x, h')`` of boxes ``(N, 4)`` (pixel edges): the undistorted normalised column of each
+    box centre and its height in the trained camera's pixels (top and bottom edge undistorted
+    at the centre column)."""
+    boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
+    u = 0.5 * (boxes[:, 0] + boxes[:, 2])
+    v = np.concatenate([0.5 * (boxes[:, 1] + boxes[:, 3]), boxes[:, 1], boxes[:, 3]])
+    x, y = camera.normalized(np.tile(u, 3), v)
+    n = len(boxes)
+    return x[:n], (y[2 * n :] - y[n : 2 * n]) * TRAINED_FOCAL_PX
+
+
+def camera_offsets(
+    source: str,
+    model,
+    camera: Camera,
+    boxes,
+    labels,
+    width,
+    height,
+    forward_m,
+    left_m,
+    rel_sigma_network: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(forward_m, left_m)`` of one frame's boxes under ``camera`` for a resolved offset
+    ``source`` (network, size or fused; ``model`` the :class:`~signhunter.detect.ranging.
+    RangeModel`, None for network). ``forward_m, left_m``: the GPS subnet's outputs.
+    ``rel_sigma_network`` overrides the fusion's network error (None: the model's)."""
+    if camera.is_trained():
+        return ranging.apply_offsets(source, model, boxes, labels, width, height, forward_m, left_m)
+    boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
+    x, h_trained = box_geometry(camera, boxes)
+    fwd_net = np.asarray(forward_m, np.float64) * (camera.fy / TRAINED_FOCAL_PX)
+    if source == "network":
+        return fwd_net, -x * fwd_net
+    h = np.maximum(h_trained, 1.0) * np.exp(-model.config.height_bias)
+    fwd_size = model.k_of(labels) / h
+    if source == "size":
+        return fwd_size, -x * fwd_size
+    cut = (boxes[:, 1] <= ranging.EDGE_PX) | (
+        boxes[:, 3] >= np.asarray(height, np.float64) - ranging.EDGE_PX
+    )
+    fused = ranging.fused_range(model, labels, fwd_size, fwd_net, rel_sigma_network)
+    fwd = np.where(cut, np.maximum(fwd_net, 0.5), fused)
+    return fwd, -x * fwd

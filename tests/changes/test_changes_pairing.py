@@ -1,0 +1,240 @@
+"""The changes stage on hand-made pairs of signs tables: every change type, the gates, the
+uncertainty with and without covariance columns, roads, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from changes_tables import NEW, OLD, at, signs
+
+from signhunter.changes.config import ChangesConfig
+from signhunter.changes.pairing import sign_covariances
+from signhunter.changes.stage import detect_changes, road_of, survey_year
+from signhunter.errors import ConfigError, InputError, SchemaError
+
+
+def by_old(result):
+    t = result.table
+    return {int(r.old_sign_id): r for r in t[t["old_sign_id"].notna()].itertuples()}
+
+
+def test_every_change_type_by_hand():
+    # sigma 2 m each (no covariance columns): the difference of two positions has variance
+    # 2 * 2^2 = 8 m^2 per axis; chi2(2 dof, 0.99) = -2 ln(0.01) = 9.2103
+    r = detect_changes(signs(OLD), signs(NEW))
+    old = by_old(r)
+    # 3 m: d2 = 3^2 / 8 = 1.125 <= 9.21: unchanged, distance 3
+    assert old[0].change == "unchanged" and old[0].new_sign_id == 10
+    assert old[0].d2 == pytest.approx(9 / 8)
+    assert old[0].distance_m == pytest.approx(3.0, abs=1e-6)
+    # 20 m, same label, inside the 25 m gate: d2 = 400 / 8 = 50 > 9.21: moved by 20 m
+    assert old[1].change == "moved" and old[1].new_sign_id == 11
+    assert old[1].d2 == pytest.approx(50.0)
+    assert old[1].distance_m == pytest.approx(20.0, abs=1e-6)
+    # another label 0.71 m away: d2 = (0.25 + 0.25) / 8 = 0.0625: replaced
+    assert old[2].change == "replaced" and (old[2].old_label, old[2].new_label) == ("R2-1", "R2-2")
+    assert old[2].d2 == pytest.approx(0.0625)
+    # D3-1 has no partner: removed (mapped at its old place); M1-1 (new) added
+    assert old[3].change == "removed" and math.isnan(old[3].distance_m)
+    added = r.table[r.table["change"] == "added"]
+    assert added["new_sign_id"].tolist() == [13]
+    assert r.summary.counts == {
+        "unchanged": 1,
+        "moved": 1,
+        "replaced": 1,
+        "added": 1,
+        "removed": 1,
+        "unsurveyed": 0,
+    }
+    assert r.summary.threshold == pytest.approx(-2 * math.log(0.01))
+    # the table maps a removed sign at its old position, the others at the new one
+    row = old[3]
+    assert (row.lat, row.lon) == (row.old_lat, row.old_lon)
+    assert (old[1].lat, old[1].lon) == (old[1].new_lat, old[1].new_lon)
+
+
+def test_beyond_the_gate_is_removed_and_added():
+    r = detect_changes(signs([(0, "W1-1", 0, 0)]), signs([(1, "W1-1", 26, 0)]))
+    assert sorted(r.table["change"]) == ["added", "removed"]
+    r = detect_changes(
+        signs([(0, "W1-1", 0, 0)]), signs([(1, "W1-1", 26, 0)]), ChangesConfig(gate_m=30)
+    )
+    assert r.table["change"].tolist() == ["moved"]
+
+
+def test_another_label_not_at_the_same_place_is_not_replaced():
+    # 10 m and another label: d2 = 100 / 8 = 12.5 > 9.21: two signs, removed and added
+    r = detect_changes(signs([(0, "R2-1", 0, 0)]), signs([(1, "R2-2", 10, 0)]))
+    assert sorted(r.table["change"]) == ["added", "removed"]
+
+
+def test_the_same_label_wins_over_a_nearer_replacement():
+    # old R1-1 at 0; new R2-1 at 0.5 m and R1-1 at 2 m. Same label: cost 4 / 8 = 0.5;
+    # other label: 0.25 / 8 + 9.21. The R1-1 pair wins, the R2-1 is added.
+    r = detect_changes(signs([(0, "R1-1", 0, 0)]), signs([(1, "R2-1", 0.5, 0), (2, "R1-1", 2, 0)]))
+    pairs = r.table[r.table["change"] == "unchanged"]
+    assert pairs["new_sign_id"].tolist() == [2]
+    assert r.table.loc[r.table["change"] == "added", "new_sign_id"].tolist() == [1]
+
+
+def test_covariance_columns_decide_the_test():
+    # 3 m east apart. Without covariance: d2 = 9 / 8 = 1.125, unchanged. With a covariance of
+    # 0.25 m^2 per axis in each table and no floor: S = 0.5 m^2 per axis, d2 = 9 / 0.5 = 18 >
+    # 9.21: moved. With the default floor of 2.5 m: S = 2 (0.25 + 6.25) = 13, d2 = 9 / 13.
+    cov = {"cov_ee_m2": [0.25], "cov_en_m2": [0.0], "cov_nn_m2": [0.25]}
+    old, new = signs([(0, "R1-1", 0, 0)], **cov), signs([(1, "R1-1", 3, 0)], **cov)
+    floored = detect_changes(old, new).table.iloc[0]
+    assert (floored.change, floored.d2) == ("unchanged", pytest.approx(9 / 13))
+    no_floor = ChangesConfig(floor_m=0.0)
+    r = detect_changes(old, new, no_floor)
+    assert r.table["change"].tolist() == ["moved"]
+    assert r.table["d2"].iloc[0] == pytest.approx(18.0)
+    assert r.summary.uncertainty == {"covariance": 2, "spread": 0, "constant": 0}
+    assert not r.summary.fallback and r.summary.missing_columns == []
+    # an elongated covariance along east (ee 8, nn 0.25 each): 3 m east is d2 = 9 / 16, 3 m
+    # north is d2 = 9 / 0.5 = 18
+    cov = {"cov_ee_m2": [8.0], "cov_en_m2": [0.0], "cov_nn_m2": [0.25]}
+    old = signs([(0, "R1-1", 0, 0)], **cov)
+    east = detect_changes(old, signs([(1, "R1-1", 3, 0)], **cov), no_floor).table.iloc[0]
+    north = detect_changes(old, signs([(1, "R1-1", 0, 3)], **cov), no_floor).table.iloc[0]
+    assert (east.change, east.d2) == ("unchanged", pytest.approx(9 / 16))
+    assert (north.change, north.d2) == ("moved", pytest.approx(18.0))
+
+
+def test_fallback_without_covariance_is_said():
+    r = detect_changes(signs(OLD), signs(NEW))
+    assert r.summary.fallback
+    assert r.summary.missing_columns == ["cov_ee_m2", "cov_en_m2", "cov_nn_m2"]
+    assert r.summary.uncertainty == {"covariance": 0, "spread": 0, "constant": 8}
+
+
+def test_spread_grows_the_sigma():
+    # spread 4 m over 4 views: variance 2^2 + 4^2 / 4 = 8 m^2 per sign; 16 per axis for the pair
+    df = signs([(0, "R1-1", 0, 0)], spread_m=[4.0], n_views=[4])
+    cov, source = sign_covariances(df, 2.0)
+    assert cov[0].tolist() == [[8.0, 0.0], [0.0, 8.0]] and source.tolist() == ["spread"]
+    new = signs([(1, "R1-1", 12, 0)], spread_m=[4.0], n_views=[4])
+    row = detect_changes(df, new).table.iloc[0]
+    assert row.d2 == pytest.approx(144 / 16) and row.change == "unchanged"  # 9.0 <= 9.21
+
+
+def test_a_bad_covariance_row_falls_back():
+    cov = {"cov_ee_m2": [np.nan], "cov_en_m2": [0.0], "cov_nn_m2": [1.0]}
+    _, source = sign_covariances(signs([(0, "R1-1", 0, 0)], **cov), 2.0)
+    assert source.tolist() == ["constant"]
+    cov = {"cov_ee_m2": [1.0], "cov_en_m2": [2.0], "cov_nn_m2": [1.0]}  # not positive definite
+    _, source = sign_covariances(signs([(0, "R1-1", 0, 0)], **cov), 2.0)
+    assert source.tolist() == ["constant"]
+
+
+def test_opposite_facing_or_side_is_never_paired():
+    old = signs([(0, "R1-1", 0, 0)], facing_deg=[10.0])
+    new = signs([(1, "R1-1", 1, 0)], facing_deg=[190.0])
+    assert sorted(detect_changes(old, new).table["change"]) == ["added", "removed"]
+    new = signs([(1, "R1-1", 1, 0)], facing_deg=[60.0])  # 50 degrees apart: one sign
+    assert detect_changes(old, new).table["change"].tolist() == ["unchanged"]
+    old, new = signs([(0, "R1-1", 0, 0)], side=["left"]), signs([(1, "R1-1", 1, 0)], side=["right"])
+    assert sorted(detect_changes(old, new).table["change"]) == ["added", "removed"]
+    new = signs([(1, "R1-1", 1, 0)], side=["unknown"])
+    assert detect_changes(old, new).table["change"].tolist() == ["unchanged"]
+
+
+def test_a_doubtful_label_is_no_replacement():
+    old = signs([(0, "R2-1", 0, 0)], label_score=[0.9])
+    new = signs([(1, "R2-2", 0.5, 0)], label_score=[0.3])
+    assert detect_changes(old, new).table["change"].tolist() == ["unchanged"]
+    new = signs([(1, "R2-2", 0.5, 0)], label_score=[0.8])
+    assert detect_changes(old, new).table["change"].tolist() == ["replaced"]
+
+
+def test_alignment_removes_a_survey_offset():
+    # every sign of the new survey 5 m east: with alignment (3 pairs, median shift 5 m) all
+    # are unchanged, without it all are moved (d2 = 25 / 8 = 3.1 at sigma 2 is unchanged, so
+    # take sigma 1: d2 = 25 / 2 = 12.5)
+    items = [(i, "R1-1", 100.0 * i, 0.0) for i in range(4)]
+    shifted = [(10 + i, "R1-1", 100.0 * i + 5.0, 0.0) for i in range(4)]
+    aligned = detect_changes(signs(items), signs(shifted), ChangesConfig(sigma_m=1.0))
+    assert aligned.table["change"].tolist() == ["unchanged"] * 4
+    assert aligned.summary.shifts["seg_000"]["east_m"] == pytest.approx(5.0, abs=0.05)
+    assert aligned.table["distance_m"].max() < 0.05
+    raw = detect_changes(signs(items), signs(shifted), ChangesConfig(sigma_m=1.0, align=False))
+    assert raw.table["change"].tolist() == ["moved"] * 4 and raw.summary.shifts == {}
+
+
+def test_roads_pair_by_name_without_the_year():
+    assert road_of("2013/seg_000") == "seg_000" and road_of("seg_000") == "seg_000"
+    assert road_of("north/seg_000") == "north/seg_000"
+    old = signs([(0, "R1-1", 0, 0)], segment="2012/seg_000")
+    new = signs([(1, "R1-1", 1, 0)], segment="2013/seg_000")
+    r = detect_changes(old, new)
+    assert r.table["segment"].tolist() == ["seg_000"]
+    assert (r.summary.old_year, r.summary.new_year) == (2012, 2013)
+    assert survey_year(signs([(0, "R1-1", 0, 0)])) is None
+
+
+def test_signs_of_different_roads_are_never_paired():
+    old = signs([(0, "R1-1", 0, 0), (3, "W1-1", 0, 0)]).assign(segment=["seg_000", "seg_002"])
+    both = signs([(1, "R1-1", 0, 0), (2, "R1-1", 0, 0)]).assign(segment=["seg_000", "seg_001"])
+    r = detect_changes(old, both)
+    assert r.table[["segment", "change"]].values.tolist() == [["seg_000", "unchanged"]]
+    assert r.summary.roads_only_old == ["seg_002"] and r.summary.roads_only_new == ["seg_001"]
+
+
+def test_a_road_surveyed_without_signs_loses_them_all():
+    new = signs([(9, "R1-1", 0, 0)], segment="seg_001")
+    new.attrs["signhunter"] = {"segments": {"seg_000": "/data/2013/seg_000", "seg_001": "/x"}}
+    r = detect_changes(signs(OLD), new)
+    assert r.summary.counts["removed"] == 4 and r.summary.roads == ["seg_000"]
+
+
+def test_no_road_in_common_is_one_line():
+    with pytest.raises(InputError, match="no road in common") as err:
+        detect_changes(signs(OLD), signs(NEW, segment="seg_009"), old_source="a.parquet")
+    assert "\n" not in str(err.value) and str(err.value).startswith("a.parquet: ")
+
+
+def test_missing_required_columns_are_named():
+    with pytest.raises(SchemaError, match="label") as err:
+        detect_changes(signs(OLD).drop(columns=["label"]), signs(NEW), old_source="old.parquet")
+    assert "old.parquet" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "bad", [{"level": 1.0}, {"sigma_m": 0}, {"gate_m": float("nan")}, {"floor_m": -1}]
+)
+def test_bad_settings(bad):
+    with pytest.raises(ConfigError):
+        ChangesConfig(**bad)
+
+
+def cameras(*poses, segment="seg_000"):
+    """(east, north, heading) camera poses as a cameras table."""
+    rows = []
+    for east, north, heading in poses:
+        lat, lon = at(east, north)
+        rows.append({"segment": segment, "camera_lat": lat, "camera_lon": lon,
+                     "camera_heading": heading})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_a_sign_the_other_survey_never_saw_is_unsurveyed():
+    old, new = signs([(0, "R1-1", 0, 0)]), signs([(1, "W1-1", 300, 0)])
+    # the new survey's camera 20 m west of the old sign, heading east: 20 m ahead, 0 m aside,
+    # in view: removed. The added W1-1 at 300 m: the old camera at 310 m heading east had it
+    # behind (forward -10 m): unsurveyed.
+    r = detect_changes(
+        old, new, old_cameras=cameras((310, 0, 90.0)), new_cameras=cameras((-20, 0, 90.0))
+    )
+    assert dict(zip(r.table["old_sign_id"].fillna(-1), r.table["change"], strict=True)) == {
+        0: "removed",
+        -1: "unsurveyed",
+    }
+    assert r.summary.counts["unsurveyed"] == 1 and r.summary.coverage == ["old", "new"]
+    # 60 m ahead is beyond coverage_m = 50; 20 m ahead but 15 m aside is outside the 32.5
+    # degree half field of view (tan 32.5 = 0.64: 12.7 m at 20 m)
+    for pose in ((-60, 0, 90.0), (-20, 15, 90.0)):
+        r = detect_changes(old, new, new_cameras=cameras(pose))
+        assert r.table.loc[r.table["old_sign_id"] == 0, "change"].item() == "unsurveyed"

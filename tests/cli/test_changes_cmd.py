@@ -1,0 +1,130 @@
+"""signhunter changes, evaluate-changes and export of a changes table, through the Typer app."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from changes_tables import NEW, OLD, signs, truth_world
+from typer.testing import CliRunner
+
+from signhunter.cli.app import build_app
+from signhunter.tables import read_table, write_table
+
+
+@pytest.fixture
+def tables(tmp_path):
+    old, new = tmp_path / "old.parquet", tmp_path / "new.parquet"
+    write_table(signs(OLD), old, "signs")
+    write_table(signs(NEW), new, "signs")
+    return old, new
+
+
+def invoke(*args):
+    return CliRunner().invoke(build_app(), [str(a) for a in args])
+
+
+def test_changes_writes_the_table_and_counts(tables, tmp_path):
+    old, new = tables
+    out = tmp_path / "changes.parquet"
+    res = invoke("changes", old, new, "-o", out)
+    assert res.exit_code == 0, res.output
+    assert "1 unchanged, 1 moved, 1 replaced, 1 added, 1 removed" in res.output
+    assert "fell back to the default sigma (8 from constant)" in res.output
+    df = read_table(out, "changes")
+    assert sorted(df["change"]) == ["added", "moved", "removed", "replaced", "unchanged"]
+    meta = df.attrs["signhunter"]
+    assert meta["stage"] == "changes" and meta["changes"]["level"] == 0.99
+    assert meta["old_source"] == str(old)
+
+
+def test_changes_options_reach_the_stage(tables, tmp_path):
+    old, new = tables
+    out = tmp_path / "c.parquet"
+    res = invoke("changes", old, new, "-o", out, "--gate", "10")  # the 20 m move is split
+    assert res.exit_code == 0, res.output
+    assert "0 moved" in res.output and "2 added, 2 removed" in res.output
+
+
+def test_no_road_in_common_is_one_line(tables, tmp_path):
+    old, _ = tables
+    other = tmp_path / "other.parquet"
+    write_table(signs(NEW, segment="seg_009"), other, "signs")
+    res = invoke("changes", old, other, "-o", tmp_path / "c.parquet")
+    assert res.exit_code == 1
+    assert "no road in common" in res.output and len(res.output.strip().splitlines()) == 1
+    assert not (tmp_path / "c.parquet").exists()
+
+
+def test_missing_columns_name_the_file(tables, tmp_path):
+    old, _ = tables
+    bad = tmp_path / "bad.parquet"
+    signs(NEW).drop(columns=["label", "score"]).to_parquet(bad)
+    res = invoke("changes", old, bad, "-o", tmp_path / "c.parquet")
+    assert res.exit_code == 1
+    line = res.output.strip()
+    assert str(bad) in line and "label, score" in line and len(line.splitlines()) == 1
+
+
+def test_evaluate_changes_against_a_tiny_truth(tables, tmp_path):
+    old, new = tables
+    world = tmp_path / "world"
+    (world / "truth").mkdir(parents=True)
+    write_table(truth_world(), world / "truth" / "signs.parquet", "truth_signs")
+    changes = tmp_path / "changes.parquet"
+    assert invoke("changes", old, new, "-o", changes).exit_code == 0
+    res = invoke("evaluate-changes", changes, "--truth", world, "-o", tmp_path / "m.json")
+    assert res.exit_code == 2 and "--years" in res.output  # seg_000 names no year
+    res = invoke(
+        "evaluate-changes",
+        changes,
+        "--truth",
+        world,
+        "--years",
+        2012,
+        2013,
+        "-o",
+        tmp_path / "m.json",
+    )
+    assert res.exit_code == 0, res.output
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert {k: (v["precision"], v["recall"]) for k, v in m["per_type"].items()} == {
+        k: (1.0, 1.0) for k in ("unchanged", "moved", "replaced", "added", "removed")
+    }
+    assert "replaced" in res.output and "1.000" in res.output
+    res = invoke("evaluate-changes", changes, "--truth", tmp_path, "--years", 2012, 2013)
+    assert res.exit_code == 1 and "truth/signs.parquet" in res.output
+
+
+def test_export_a_changes_table(tables, tmp_path):
+    old, new = tables
+    changes = tmp_path / "changes.parquet"
+    assert invoke("changes", old, new, "-o", changes).exit_code == 0
+    res = invoke("export", changes, "-o", tmp_path / "changes.geojson")
+    assert res.exit_code == 0, res.output
+    assert "export: 5 changes" in res.output
+    fc = json.loads((tmp_path / "changes.geojson").read_text())
+    props = {f["properties"]["change"]: f for f in fc["features"]}
+    assert set(props) == {"unchanged", "moved", "replaced", "added", "removed"}
+    removed = props["removed"]
+    assert removed["geometry"]["coordinates"] == [
+        removed["properties"]["old_lon"],
+        removed["properties"]["old_lat"],
+    ]
+    assert props["moved"]["properties"]["distance_m"] == pytest.approx(20.0, abs=1e-6)
+    assert props["added"]["properties"]["old_sign_id"] is None
+    res = invoke("export", changes, "-o", tmp_path / "changes.gpkg")
+    assert res.exit_code == 0, res.output
+    pyogrio = pytest.importorskip("pyogrio")
+    _, _, _, fields = pyogrio.raw.read(tmp_path / "changes.gpkg", columns=["change"])
+    assert sorted(fields[0]) == ["added", "moved", "removed", "replaced", "unchanged"]
+
+
+def test_run_refuses_a_year_without_frames(tmp_path):
+    root = tmp_path / "survey"
+    for year in ("2012", "2013"):
+        (root / year).mkdir(parents=True)
+    res = invoke("run", root, "-o", tmp_path / "run")
+    assert res.exit_code == 1
+    assert "the 2012 survey holds no segment" in res.output
+    assert len(res.output.strip().splitlines()) == 1

@@ -1,0 +1,159 @@
+"""The inventory fields of a condensed sign, with expected values worked by hand."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from signhunter.condense.config import CondenseConfig
+from signhunter.condense.inventory import (
+    INVENTORY_COLUMNS,
+    InventoryParams,
+    add_inventory,
+    label_vote,
+    load_inventory,
+    sign_fields,
+)
+from signhunter.condense.posts import group_posts
+from signhunter.condense.stage import condense
+from signhunter.errors import ModelError
+from signhunter.geo import local_en_inverse
+
+from .conftest import LAT0, LON0
+
+PARAMS = InventoryParams(
+    label_near_px=0.0,
+    range_rel_sigma=0.15,
+    bearing_sigma_rad=0.0,
+    gps_sigma_m=0.0,
+    ellipse_scale=1.5,
+)
+
+
+def test_label_vote_sums_the_weights_per_label():
+    # A: 0.9 + 0.8 = 1.7 against B: 0.95, of 2.65 in all
+    label, share, runner, runner_share = label_vote(["A", "A", "B"], [0.9, 0.8, 0.95])
+    assert (label, runner) == ("A", "B")
+    assert share == pytest.approx(1.7 / 2.65)
+    assert runner_share == pytest.approx(0.95 / 2.65)
+
+
+def test_label_vote_of_one_label_has_no_runner_up():
+    assert label_vote(["A", "A"], [0.2, 0.3]) == ("A", 1.0, None, 0.0)
+
+
+def test_nearness_weights_the_vote_by_box_height(make_track):
+    # two far crops of A (10 px tall) against one near crop of B (90 px), h0 = 30 px:
+    # A: 2 x 0.9 x 10 / 40 = 0.45, B: 0.9 x 90 / 120 = 0.675 -> B, share 0.675 / 1.125
+    track = make_track([(0, -60), (0, -50), (0, -10)], (0, 0), labels=["A", "A", "B"])
+    track["y2"] = np.float32([110, 110, 190])
+    got = sign_fields(
+        track, "seg", LAT0, LON0, InventoryParams(label_near_px=30.0), CondenseConfig()
+    )
+    assert got["label"] == "B"
+    assert got["label_score"] == pytest.approx(0.675 / 1.125, rel=1e-5)
+    # without nearness the two A crops win: 1.8 against 0.9
+    flat = sign_fields(track, "seg", LAT0, LON0, PARAMS, CondenseConfig())
+    assert flat["label"] == "A" and flat["label_score"] == pytest.approx(2 / 3)
+
+
+def test_the_crop_classifier_scores_vote_when_present(make_track):
+    # class_score x det_score x sign_score: A 0.9 + 0.8 = 1.7 against B 0.95
+    track = make_track([(0, -30), (0, -20), (0, -10)], (0, 0), labels=["A", "A", "B"])
+    track["class_score"] = np.float32([0.9, 0.8, 0.95])
+    track["det_score"] = np.float32(1.0)
+    track["sign_score"] = np.float32(1.0)
+    got = sign_fields(track, "seg", LAT0, LON0, PARAMS, CondenseConfig())
+    assert (got["label"], got["label_runner_up"]) == ("A", "B")
+    assert got["label_score"] == pytest.approx(1.7 / 2.65, rel=1e-6)
+
+
+@pytest.mark.parametrize(("left", "side"), [(3.0, "left"), (-3.0, "right")])
+def test_side_is_the_sign_of_the_mean_lateral_offset(make_track, left, side):
+    # offsets (20, +3): 3 m left of the heading in every frame
+    track = make_track([(0, 0), (0, 5)], None, offsets=[(20.0, left), (15.0, left)])
+    assert sign_fields(track, "seg", LAT0, LON0, PARAMS, CondenseConfig())["side"] == side
+
+
+@pytest.mark.parametrize("model", ["heading", "bearing"])
+def test_a_sign_north_of_a_northbound_path_faces_south(make_track, model):
+    # cameras at 0, 10, 20 m north driving north (heading 0) see a sign at 40 m north: the
+    # cameras are due south of it, so its face points to 180 degrees (0 + 180, or the bearing)
+    track = make_track([(0, 0), (0, 10), (0, 20)], (0, 40))
+    params = InventoryParams(facing_model=model)
+    got = sign_fields(track, "seg", *local_en_inverse(LAT0, LON0, 0, 40), params, CondenseConfig())
+    assert got["facing_deg"] == pytest.approx(180.0, abs=1e-6)
+
+
+def test_covariance_from_the_spread_and_the_range_model(make_track):
+    # two detections 20 m ahead (rays due north), their positions 2 m east and 2 m west of the
+    # sign: spread S = diag(0.5 x 4 + 0.5 x 4, 0) = diag(4, 0); the range model along the ray
+    # (north) (0.15 x 20)^2 = 9; bearing and GPS sigmas 0; times k = 1.5:
+    # cov_ee = 1.5 x 4 = 6, cov_nn = 1.5 x 9 = 13.5, cov_en = 0
+    track = make_track([(0, -20), (0, -20)], None, offsets=[(20.0, 0.0), (20.0, 0.0)])
+    lat, lon = local_en_inverse(LAT0, LON0, np.array([2.0, -2.0]), np.zeros(2))
+    track["lat"], track["lon"] = lat, lon
+    got = sign_fields(track, "seg", LAT0, LON0, PARAMS, CondenseConfig())
+    assert got["cov_ee_m2"] == pytest.approx(6.0, rel=1e-5)
+    assert got["cov_nn_m2"] == pytest.approx(13.5, rel=1e-5)
+    assert got["cov_en_m2"] == pytest.approx(0.0, abs=1e-5)
+
+
+def test_first_and_last_seen_from_a_time_column(make_track):
+    track = make_track([(0, 0), (0, 5), (0, 10)], (3, 30))
+    assert np.isnan(sign_fields(track, "s", LAT0, LON0, PARAMS, CondenseConfig())["first_seen"])
+    track["time"] = [100.5, 101.5, 102.5]
+    got = sign_fields(track, "s", LAT0, LON0, PARAMS, CondenseConfig())
+    assert (got["first_seen"], got["last_seen"]) == (100.5, 102.5)
+
+
+def _signs(tracks: pd.DataFrame, positions: dict[int, tuple[float, float]]) -> pd.DataFrame:
+    rows = []
+    for tid, (e, n) in positions.items():
+        lat, lon = local_en_inverse(LAT0, LON0, e, n)
+        rows.append({"sign_id": tid, "segment": "seg", "lat": float(lat), "lon": float(lon)})
+    return pd.DataFrame(rows)
+
+
+def test_stacked_signs_share_a_post_the_top_one_in_slot_0(make_track):
+    # sign 1 over sign 2 in the same three frames, boxes in one column (x 100-120), 1 m apart:
+    # one post, 2 in slot 1 (lower: y 130-150), 1 in slot 0; sign 3 beside them (x 200-220,
+    # no horizontal overlap) and sign 4 stacked but 10 m away are posts of their own
+    cams = [(0, -30), (0, -20), (0, -10)]
+    t = [make_track(cams, (3, 0), track_id=k, first_detection_id=10 * k) for k in (1, 2, 3, 4)]
+    t[1][["y1", "y2"]] = np.float32([130, 150])  # below sign 1
+    t[2][["x1", "x2"]] = np.float32([200, 220])  # beside it
+    t[3][["y1", "y2"]] = np.float32([130, 150])
+    tracks = pd.concat(t, ignore_index=True)
+    signs = _signs(tracks, {1: (3, 0), 2: (3.6, 0.8), 3: (3, 1), 4: (3, 10)})
+    post, slot = group_posts(tracks, signs, InventoryParams(post_radius_m=1.5))
+    assert post.tolist() == [0, 0, 1, 2]
+    assert slot.tolist() == [0, 1, 0, 0]
+
+
+def test_add_inventory_on_no_signs_adds_the_columns():
+    out = add_inventory(pd.DataFrame(), pd.DataFrame({"sign_id": pd.Series(dtype=np.int64)}))
+    assert set(INVENTORY_COLUMNS) <= set(out.columns)
+
+
+def test_condense_writes_every_inventory_column(make_track):
+    # the sign 4 m west of a northbound path: on its left
+    tracks = make_track([(0, 0), (0, 8), (0, 16)], (-4, 40), labels=["A", "B", "A"])
+    result = condense(tracks, CondenseConfig(sign_filter="none"))
+    signs = result.table
+    assert set(INVENTORY_COLUMNS) <= set(signs.columns)
+    row = signs.iloc[0]
+    assert (row["label"], row["label_runner_up"], row["side"]) == ("A", "B", "left")
+    assert row["cov_ee_m2"] > 0 and row["cov_nn_m2"] > 0
+    assert (row["post_id"], row["slot"]) == (0, 0)
+
+
+def test_the_shipped_parameters_load_and_a_bad_file_is_named(tmp_path):
+    assert load_inventory().ellipse_scale > 0
+    bad = tmp_path / "inventory.json"
+    bad.write_text(json.dumps({"kind": "confidence", "params": {}}))
+    with pytest.raises(ModelError, match="inventory"):
+        load_inventory(bad)
