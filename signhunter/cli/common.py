@@ -30,7 +30,10 @@ def stderr_console() -> Console:
 
 def print_error(message) -> None:
     """The one red line of every expected failure, on stderr."""
-    stderr_console().print(f"[bold red]error:[/] {message}", soft_wrap=True, markup=True)
+    from rich.markup import escape
+
+    # the message is text, never markup: "[x]" in a path or a value stays as written
+    stderr_console().print(f"[bold red]error:[/] {escape(str(message))}", soft_wrap=True)
 
 
 def handle_errors(fn: Callable) -> Callable:

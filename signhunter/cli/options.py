@@ -230,3 +230,13 @@ def hfov_option():
         help="The camera's horizontal field of view in degrees across the frame width (a "
         "centred pinhole without distortion), instead of --camera.",
     )
+
+
+def runtime_option(default: str):
+    return typer.Option(
+        default,
+        "--runtime",
+        help="What runs the network's dense part: torch, onnx, openvino or onnx-int8 (these "
+        "need the package's optional runtime extra; the export of signhunter export-model, "
+        "else one made once into the cache).",
+    )

@@ -87,3 +87,11 @@ def test_a_gpu_asked_for_where_there_is_none_is_one_line():
         pytest.skip("this machine has a CUDA GPU")
     r = CliRunner().invoke(build_app(), ["detect", "x", "--device", "cuda"])
     assert r.exit_code == 2 and "torch sees no CUDA GPU" in r.output and "Traceback" not in r.output
+
+
+def test_an_error_message_is_printed_as_written_not_as_markup(tmp_path):
+    """A path with brackets (rich's markup) keeps them in the one red line."""
+    missing = tmp_path / "survey [draft]" / "seg[old]"
+    r = CliRunner().invoke(build_app(), ["inspect", str(missing)])
+    assert r.exit_code != 0
+    assert "seg[old]" in r.output and "survey [draft]" in r.output, r.output
