@@ -22,6 +22,7 @@ from pathlib import Path
 
 from signhunter.condense.config import CondenseConfig
 from signhunter.detect.config import DetectConfig
+from signhunter.engines import EngineConfig
 from signhunter.evaluate.config import EvaluateConfig
 from signhunter.report.config import ReportConfig
 from signhunter.track.config import TrackConfig
@@ -40,6 +41,7 @@ class RunConfig:
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
     detector_dir: str | None = None  # None: the shipped detector
+    engine: EngineConfig = field(default_factory=EngineConfig)  # where the stages run
 
 
 @dataclass
@@ -82,14 +84,17 @@ def run_pipeline(
         run_dir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise output_error(err, run_dir) from None
-    with output_lock(run_dir):
-        return _run(paths, run_dir, config or RunConfig(), progress)
+    from signhunter.engines import make_engine
+
+    config = config or RunConfig()
+    with output_lock(run_dir), make_engine(config.engine).session():
+        return _run(paths, run_dir, config, progress)
 
 
 def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> RunSummary:
-    from signhunter.condense.stage import condense
-    from signhunter.detect.stage import detect_survey, remove_work_dir
+    from signhunter.detect.parts import remove_work_dir
     from signhunter.detect.weights import model_info
+    from signhunter.engines import make_engine
     from signhunter.errors import InputError
     from signhunter.evaluate.inventory import truth_inventory_of
     from signhunter.evaluate.metrics import metrics_json
@@ -98,7 +103,6 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     from signhunter.report.data import load_run
     from signhunter.report.html import build_report
     from signhunter.tables import atomic_write_text
-    from signhunter.track.stage import track
 
     report = progress or (lambda stage, done, total, info: None)
     summary = RunSummary(run_dir=run_dir)
@@ -114,6 +118,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
             box_only[0].path,
         )
     model_info(config.detector_dir)  # a bad model folder fails before any work
+    runner = make_engine(config.engine)  # local, or a Ray cluster (signhunter.engines)
     survey = read_survey(sources)
     summary.segments, summary.frames = len(survey.segments), len(survey.frames)
     summary.problems = len(survey.problems)
@@ -123,7 +128,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     # --- detect (resumable: finished parts survive an interrupted run)
     t0 = clock()
     work = run_dir / ".detections.parquet.parts"
-    detected = detect_survey(
+    detected = runner.detect_survey(
         survey,
         config.detector_dir,
         config.detect,
@@ -138,7 +143,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
 
     # --- track
     t0 = clock()
-    tracked = track(
+    tracked = runner.track(
         detections,
         config.track,
         progress=lambda d, t, info="": report("track", d, t, info),
@@ -151,7 +156,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
 
     # --- condense
     t0 = clock()
-    condensed = condense(
+    condensed = runner.condense(
         tracked.table,
         config.condense,
         progress=lambda d, t, info="": report("condense", d, t, info),

@@ -13,11 +13,15 @@ from signhunter.cli.options import (
     camera_option,
     detector_option,
     device_option,
+    engine_config,
+    engine_option,
+    engine_options,
     every_m_option,
     every_s_option,
     frames_dir_option,
     hfov_option,
     offsets_option,
+    runtime_option,
     score_threshold_option,
     segment_paths_argument,
     threads_option,
@@ -30,6 +34,7 @@ from signhunter.detect.config import DetectConfig
 from signhunter.locks import output_lock
 
 MAX_LISTED = 10
+_ADDRESS, _ACTORS, _ACTOR_DEVICE, _ACTOR_THREADS = engine_options()
 _D = DetectConfig()
 
 
@@ -75,13 +80,7 @@ def detect_command(
         help="Boxes, classes and scores only, with null offsets and positions: for photographs "
         "without GPS (COCO, YOLO, VOC, GTSDB sets, plain photos).",
     ),
-    runtime: str = typer.Option(
-        _D.runtime,
-        "--runtime",
-        help="What runs the network's dense part: torch, onnx, openvino or onnx-int8 (these "
-        "need the package's optional runtime extra; the export of signhunter export-model, "
-        "else one made once into the cache).",
-    ),
+    runtime: str = runtime_option(_D.runtime),
     camera: Path | None = camera_option(),
     hfov: float | None = hfov_option(),
     track: Path | None = track_option(),
@@ -89,12 +88,18 @@ def detect_command(
     every_s: float | None = every_s_option(),
     every_m: float | None = every_m_option(),
     time_offset: float = time_offset_option(),
+    engine: str = engine_option(),
+    address: str | None = _ADDRESS,
+    actors: int | None = _ACTORS,
+    actor_device: str = _ACTOR_DEVICE,
+    actor_threads: int = _ACTOR_THREADS,
 ) -> None:
     """Detect traffic signs in every frame: box, class, score, camera-frame offset and GPS."""
     from rich.markup import escape
 
-    from signhunter.detect.stage import detect_survey, remove_work_dir
+    from signhunter.detect.parts import remove_work_dir
     from signhunter.detect.weights import model_info
+    from signhunter.engines import make_engine
     from signhunter.errors import InputError
     from signhunter.io.segments import find_segments, read_survey
     from signhunter.tables import resolve_output
@@ -115,6 +120,7 @@ def detect_command(
         camera_file=None if camera is None else str(camera),
         hfov_deg=hfov,
     ).validate()
+    runner = make_engine(engine_config(engine, address, actors, actor_device, actor_threads))
     if camera is not None:
         from signhunter.detect.camera import read_camera_file
 
@@ -152,7 +158,7 @@ def detect_command(
         t0 = time.perf_counter()
         with progress(console) as bar:
             task = bar.add_task("detecting", total=len(survey.frames), info="")
-            result = detect_survey(
+            result = runner.detect_survey(
                 survey,
                 model_dir,
                 config,

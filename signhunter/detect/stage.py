@@ -7,9 +7,9 @@ detection gets its box in original pixels, its label string, score, predicted ca
 (metres) and, through ``geo.offset_to_position`` of the frame's camera pose, its ``lat, lon``.
 
 Resuming: with a ``work_dir`` the frames are cut into chunks of ``chunk_frames``; each finished
-chunk is written there as a part file (Parquet, then a small JSON that marks it complete; both
-atomic). A later call with the same frames, model and settings reuses the finished parts and
-detects only the rest; the caller writes the merged table atomically and removes the folder.
+chunk is written there as a part file (:mod:`signhunter.detect.parts`). A later call with the
+same frames, model and settings reuses the finished parts and detects only the rest; the caller
+writes the merged table atomically and removes the folder.
 An image that fails to decode is skipped, counted and named; the others are still detected.
 
 Two stages: a class-agnostic detector composed with its crop classifier
@@ -30,10 +30,6 @@ may carry (``DetectConfig.offsets``, :mod:`signhunter.detect.ranging`).
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
-import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -42,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from signhunter import tables
+from signhunter.detect import parts as part_files
 from signhunter.detect import ranging
 from signhunter.detect.config import DetectConfig
 from signhunter.errors import InputError, WorkStopped
@@ -49,9 +46,6 @@ from signhunter.io.problems import SKIPS_FRAME
 from signhunter.metadata import detect_metadata
 from signhunter.stages import Progress, StageResult
 
-MANIFEST = "manifest.json"
-# the part files' format (2: sign_score, offsets from the range model; 3: file signatures)
-PARTS_VERSION = 3
 _PART_COLUMNS = [c for c in tables.DETECTIONS.names if c not in ("detection_id", "lat", "lon")]
 CLASSIFIER_COLUMNS = ["det_score", "class_score", "sign_score"]  # extra columns, two-stage
 
@@ -108,84 +102,6 @@ def sign_here_score(detections: pd.DataFrame) -> pd.Series:
 
 def _identity(items):
     return items
-
-
-def run_key(
-    frames: pd.DataFrame, model_id: str, config: DetectConfig, classes, cameras=None
-) -> str:
-    """What a work folder's parts depend on: the frames (in order), the model, the settings
-    (and the cameras, unless all are the trained one)."""
-    h = hashlib.sha256()
-    if cameras is not None and not cameras.all_trained():
-        h.update(json.dumps(cameras.key()).encode())
-    h.update(f"parts {PARTS_VERSION}".encode())  # parts of another signhunter are not reused
-    h.update(model_id.encode())
-    h.update(
-        json.dumps(
-            [config.score_threshold, config.chunk_frames, list(classes), config.offsets]
-            + ([config.runtime] if config.runtime != "torch" else [])  # its numerics differ
-        ).encode()
-    )
-    for row in frames[
-        ["segment", "image", "frame", "camera_lat", "camera_lon", "camera_heading"]
-    ].itertuples(index=False):
-        h.update(repr(tuple(row)).encode())
-    return h.hexdigest()
-
-
-def _prepare_work_dir(work_dir: Path, key: str) -> None:
-    work_dir.mkdir(parents=True, exist_ok=True)
-    manifest = work_dir / MANIFEST
-    try:
-        same = json.loads(manifest.read_text()).get("key") == key
-    except (OSError, ValueError, AttributeError):
-        same = False
-    if not same:  # parts of another run (other frames, model or settings): start over
-        for p in work_dir.glob("part-*"):
-            p.unlink()
-        tables.atomic_write_text(manifest, json.dumps({"key": key}) + "\n")
-
-
-def _part_paths(work_dir: Path, chunk: int) -> tuple[Path, Path]:
-    return work_dir / f"part-{chunk:06d}.parquet", work_dir / f"part-{chunk:06d}.json"
-
-
-def file_signature(paths) -> list:
-    """``[size, mtime_ns]`` of each file (None for one that is gone): what a part of an
-    interrupted run was made from. A repaired, replaced or touched image changes it."""
-    out = []
-    for p in paths:
-        try:
-            st = os.stat(p)
-            out.append([st.st_size, st.st_mtime_ns])
-        except OSError:
-            out.append(None)
-    return out
-
-
-def _load_part(work_dir: Path, chunk: int, files=None):
-    """A finished part, or None: missing, unreadable, or made from other files than
-    ``files``' signature (an image repaired since: its frames are detected again)."""
-    data, done = _part_paths(work_dir, chunk)
-    if not (data.is_file() and done.is_file()):
-        return None
-    try:
-        info = json.loads(done.read_text())
-        if files is not None and info.get("files") != file_signature(files):
-            return None
-        df = pd.read_parquet(data)
-    except (OSError, ValueError, AttributeError):
-        return None
-    for c in ("segment", "image", "label"):
-        df[c] = df[c].astype(object)
-    return df, [tuple(s) for s in info.get("skipped", [])]
-
-
-def _save_part(work_dir: Path, chunk: int, df: pd.DataFrame, skipped, files=()) -> None:
-    data, done = _part_paths(work_dir, chunk)
-    tables.atomic_write(data, lambda f: df.to_parquet(f, index=False))
-    doc = {"skipped": [list(s) for s in skipped], "files": file_signature(files)}
-    tables.atomic_write_text(done, json.dumps(doc) + "\n")
 
 
 def _rows(
@@ -385,9 +301,11 @@ def detect(
     ]
     if work_dir is not None:
         work_dir = Path(work_dir)
-        _prepare_work_dir(work_dir, run_key(frames, model_id, config, classes, cameras))
+        part_files.prepare_work_dir(
+            work_dir, part_files.run_key(frames, model_id, config, classes, cameras)
+        )
         for c in range(len(chunks)):
-            part = _load_part(work_dir, c, [paths[i] for i in chunks[c]])
+            part = part_files.load_part(work_dir, c, [paths[i] for i in chunks[c]])
             if part is not None:
                 results[c] = part
     reused = len(results)
@@ -446,7 +364,9 @@ def detect(
                     )
                     results[c] = (part, cur_skipped)
                     if work_dir is not None:
-                        _save_part(work_dir, c, part, cur_skipped, [paths[i] for i in chunks[c]])
+                        part_files.save_part(
+                            work_dir, c, part, cur_skipped, [paths[i] for i in chunks[c]]
+                        )
                     done_frames += len(chunks[c])
                     total_dets += len(part)
                     if progress is not None:
@@ -478,8 +398,3 @@ def detect(
     )
     meta = detect_metadata(roots, model_path, model_id, config, summary)
     return StageResult("detect", table, summary, meta)
-
-
-def remove_work_dir(work_dir: Path) -> None:
-    """Drop a work folder once the merged table is safely written."""
-    shutil.rmtree(work_dir, ignore_errors=True)

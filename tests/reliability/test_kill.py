@@ -25,16 +25,16 @@ N_FRAMES = 3
 # finally, no atexit, the lock and the parts left as a crash leaves them)
 CHILD = """
 import os, signal, sys
-import signhunter.detect.stage as stage
+import signhunter.detect.parts as parts
 import signhunter.tables as tables
 where, at = sys.argv[1], int(sys.argv[2])
 if where == "part":
-    save = stage._save_part
+    save = parts.save_part
     def killing(work_dir, chunk, *a, **k):
         save(work_dir, chunk, *a, **k)
         if chunk == at:
             os.kill(os.getpid(), signal.SIGKILL)
-    stage._save_part = killing
+    parts.save_part = killing
 elif where == "rename":
     replace = os.replace
     def killing_replace(src, dst):
