@@ -135,15 +135,15 @@ def main(argv: list[str] | None = None) -> int:
     print("chosen:", json.dumps(asdict(chosen)))
     print("figures:", json.dumps(figures))
     if args.write:
+        from signhunter.modelio import write_header
+
         path = default_inventory_path()
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        doc["params"] = asdict(chosen)
-        doc["provenance"] = {
+        provenance = {
             "command": "python -m benchmarks.inventory_calibration " + " ".join(sys.argv[1:]),
             "chosen_on": f"{args.truth} with {args.tracks}",
             "figures": figures,
         }
-        path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+        write_header(path, "inventory", {"params": asdict(chosen)}, provenance)
         print(f"wrote {path}")
     return 0
 

@@ -43,7 +43,6 @@ Beyond the paper. After condensing and the sign filter, every sign gets (docs/co
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -106,13 +105,13 @@ def default_inventory_path() -> Path:
 
 def load_inventory(path: str | Path | None = None) -> InventoryParams:
     """The parameters in ``path`` (None: the shipped file); ModelError naming the file."""
+    from signhunter.modelio import read_header
+
     path = Path(path) if path is not None else default_inventory_path()
+    header = read_header(path, "inventory")
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        if doc.get("kind") != "inventory":
-            raise ValueError(f"kind {doc.get('kind')!r}, expected 'inventory'")
-        return InventoryParams(**doc["params"])
-    except (OSError, ValueError, KeyError, TypeError) as err:
+        return InventoryParams(**header.section("params"))
+    except (ValueError, TypeError) as err:
         raise ModelError(f"not an inventory parameter file ({err})", path) from None
 
 
