@@ -67,5 +67,6 @@ def evaluate_metadata(config, source: str) -> dict:
         "stage": "evaluate",
         "radius_m": config.radius_m,
         "match_class": config.match_class,
+        "label_cost_m": config.label_cost_m,
         "source": source,
     }

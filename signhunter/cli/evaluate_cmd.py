@@ -35,6 +35,12 @@ def evaluate_command(
     match_class: bool = typer.Option(
         _D.match_class, "--match-class", help="Also require the same label (default: any class)."
     ),
+    label_cost: float = typer.Option(
+        _D.label_cost_m,
+        "--label-cost",
+        help="Metres a label disagreement adds to a pair's distance when choosing which truth "
+        "sign a prediction pairs with (the signs of one post); never changes TP/FP/FN.",
+    ),
     output: Path | None = typer.Option(
         None,
         "-o",
@@ -55,7 +61,9 @@ def evaluate_command(
     from signhunter.evaluate.stage import evaluate
     from signhunter.tables import atomic_write_text, read_table
 
-    config = EvaluateConfig(radius_m=radius, match_class=match_class)  # bad radius: fail first
+    config = EvaluateConfig(  # a bad radius or label cost fails first
+        radius_m=radius, match_class=match_class, label_cost_m=label_cost
+    )
     if output is not None and output.exists() and not output.is_dir():
         raise InputError("exists and is not a folder (-o takes a folder)", output)
     console = stderr_console()

@@ -2,10 +2,17 @@
 
 Within each segment, a prediction and a truth sign may pair when their Haversine distance is
 at most the radius (and, with ``match_class``, their labels agree). Among all one-to-one
-pairings of allowed pairs, the one with the most pairs and then the least total distance is
-taken (:func:`signhunter.assignment.assign`, the helper the tracker uses). Greedy
-nearest-first matching can pair fewer: a prediction between two truth signs may take the one
-that a second prediction could only reach.
+pairings of allowed pairs, the one with the most pairs and then the least total cost is taken
+(:func:`signhunter.assignment.assign`, the helper the tracker uses): the cost of a pair is its
+distance plus ``label_cost_m`` when the labels disagree. Greedy nearest-first matching can pair
+fewer: a prediction between two truth signs may take the one that a second prediction could
+only reach.
+
+Why a label cost: the signs of one post (a street name over a stop sign) stand within a metre
+or two of each other, and their predictions a few metres off; by distance alone the two pairs
+are a coin toss, and half of them swap (on data/val, 0.74 of the true positives kept their
+label by distance alone, 0.92 with a 3 m label cost). The number of pairs, and so TP/FP/FN
+and F1, never depends on it: only which truth sign a prediction pairs with.
 """
 
 from __future__ import annotations
@@ -55,16 +62,23 @@ def _row(segment, outcome, p=None, t=None, distance=np.nan, nearest=np.nan):
 
 
 def match_segment(
-    segment: str, pred: pd.DataFrame, truth: pd.DataFrame, radius_m: float, match_class: bool
+    segment: str,
+    pred: pd.DataFrame,
+    truth: pd.DataFrame,
+    radius_m: float,
+    match_class: bool,
+    label_cost_m: float = 0.0,
 ) -> list[dict]:
     """The matches rows of one segment: TPs in prediction order, then FPs, then FNs."""
     pred, truth = pred.reset_index(drop=True), truth.reset_index(drop=True)
     dist = distance_matrix(pred, truth)
-    cost = dist.copy()
-    if match_class and cost.size:
+    cost = np.where(dist <= radius_m, dist, np.nan)  # farther: forbidden
+    if cost.size:
         same = pred["label"].to_numpy(object)[:, None] == truth["label"].to_numpy(object)[None, :]
-        cost[~same] = np.nan  # forbidden
-    rows, cols = assign(cost, cutoff=radius_m)
+        if match_class:
+            cost[~same] = np.nan
+        cost = cost + label_cost_m * ~same
+    rows, cols = assign(cost, cutoff=radius_m + label_cost_m)
     near_p = dist.min(axis=1) if dist.shape[1] else np.full(len(pred), np.nan)
     near_t = dist.min(axis=0) if dist.shape[0] else np.full(len(truth), np.nan)
     out = [
@@ -102,7 +116,11 @@ def _frame(rows: list[dict]) -> pd.DataFrame:
 
 
 def match_signs(
-    pred: pd.DataFrame, truth: pd.DataFrame, radius_m: float, match_class: bool = False
+    pred: pd.DataFrame,
+    truth: pd.DataFrame,
+    radius_m: float,
+    match_class: bool = False,
+    label_cost_m: float = 0.0,
 ) -> pd.DataFrame:
     """Match ``pred`` (a ``signs`` table) to ``truth`` (from :func:`truth_signs`), per segment.
 
@@ -122,5 +140,6 @@ def match_signs(
             t_groups.get(seg, truth.iloc[:0]),
             radius_m,
             match_class,
+            label_cost_m,
         )
     return _frame(rows)

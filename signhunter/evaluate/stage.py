@@ -45,7 +45,7 @@ def evaluate(
     if truth_segments is not None:
         covered |= set(map(str, truth_segments))
     missing = sorted(set(map(str, pred["segment"])) - covered)
-    matches = match_signs(pred, truth, config.radius_m, config.match_class)
+    matches = match_signs(pred, truth, config.radius_m, config.match_class, config.label_cost_m)
     matches = add_inventory_columns(matches, pred, truth, truth_inventory)
     metrics = compute_metrics(matches)
     for seg in sorted(covered - set(metrics["per_segment"])):  # truth segments with nothing
@@ -55,6 +55,7 @@ def evaluate(
         {
             "radius_m": float(config.radius_m),
             "match_class": bool(config.match_class),
+            "label_cost_m": float(config.label_cost_m),
             "segments_missing_truth": missing,
             "n_segments": len(covered | set(map(str, pred["segment"]))),
         }

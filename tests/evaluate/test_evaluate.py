@@ -203,3 +203,22 @@ def test_match_signs_directly_on_truth_signs(signs, annotations):
     matches = match_signs(signs([(5, "s", "X", 0, 3)]), truth, radius_m=15)
     assert matches.outcome.tolist() == ["TP"]
     assert matches.nearest_m.iloc[0] == pytest.approx(3, abs=1e-3)
+
+
+def test_the_signs_of_one_post_pair_by_label_without_changing_the_counts(signs, annotations):
+    """Truth: A at 0 m and B at 1 m east on one post. Predictions: 'A' at 1.2 m and 'B' at
+    0.1 m. By distance alone they swap (0.2 + 0.1 = 0.3 m beats 1.2 + 0.9 = 2.1 m); a 3 m
+    label cost makes the swap cost 0.3 + 2 x 3 = 6.3 m, so each pairs with its own sign."""
+    truth = annotations([("a", "s", "A", 0.0, 0.0), ("b", "s", "B", 1.0, 0.0)])
+    pred = signs([(1, "s", "A", 1.2, 0.0), (2, "s", "B", 0.1, 0.0)])
+    by_distance = evaluate(pred, truth, EvaluateConfig(label_cost_m=0.0)).summary
+    by_label = evaluate(pred, truth, EvaluateConfig(label_cost_m=3.0)).summary
+    assert by_distance["tp"] == by_label["tp"] == 2 and by_distance["fp"] == by_label["fp"] == 0
+    assert by_distance["label_accuracy"] == 0.0 and by_label["label_accuracy"] == 1.0
+    assert by_distance["error_mean_m"] == pytest.approx((0.2 + 0.1) / 2, abs=1e-3)
+    assert by_label["error_mean_m"] == pytest.approx((1.2 + 0.9) / 2, abs=1e-3)
+    # a label cost never trades a pair away: one prediction 'A' reaching only B still pairs
+    lone = evaluate(signs([(1, "s", "A", 1.0, 0.0)]), truth, EvaluateConfig()).summary
+    assert lone["tp"] == 1
+    with pytest.raises(ConfigError, match="label cost"):
+        EvaluateConfig(label_cost_m=-1.0)
