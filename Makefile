@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	# torch first, pinned to the builds this machine carries; then the package and its test tools.
 	$(PY) -m pip install -q torch==2.14.1 torchvision==0.29.1
-	$(PY) -m pip install -q -e '.[test,runtime]'
+	$(PY) -m pip install -q -e '.[test,runtime,ray]'
 	touch $(STAMP)
 
 install: $(STAMP)

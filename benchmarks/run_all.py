@@ -26,6 +26,7 @@ COMMANDS = [
     [sys.executable, "-m", "benchmarks.bench_classifier", "--threads", "1"],
     [sys.executable, "benchmarks/bench_track.py"],
     [sys.executable, "-m", "benchmarks.detect_memory", "--frames", "10", "40"],
+    [sys.executable, "-m", "benchmarks.ray_engine", "--segments", "4", "--frames", "10"],
     [sys.executable, "-m", "benchmarks.detect_profile", "--threads", "1"],
     [
         sys.executable,

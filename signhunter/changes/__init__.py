@@ -1,5 +1,5 @@
 """Change detection between surveys of the same roads: which signs stayed, moved, were replaced,
-added or removed.
+added or removed (and which the other survey never had in view: unsurveyed). docs/changes.md.
 
 Public API: :func:`signhunter.changes.stage.detect_changes` (two ``signs`` tables in, a
 ``changes`` table out), :class:`~signhunter.changes.config.ChangesConfig`,

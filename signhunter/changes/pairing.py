@@ -9,9 +9,10 @@ covariances,
 ``d2 = e^T (C_old + C_new)^-1 e``, is at most the chi-square quantile of 2 degrees of freedom
 at ``level`` (:attr:`ChangesConfig.threshold`).
 
-A pair (old i, new j) of one road is allowed when neither ``side`` nor ``facing_deg`` says the
-two serve different directions, and either their labels agree and they lie within ``gate_m``
-of each other, or their labels differ and they are at the same place. Its cost is ``d2``, plus
+A pair (old i, new j) of one road is allowed when ``facing_deg`` (where both have it; else
+``side``) does not say the two serve different directions, and either their labels agree and
+they lie within ``gate_m`` of each other, or their labels differ and they are at the same
+place. Its cost is ``d2``, plus
 the threshold for a label change (a same-label partner at the same place is always preferred),
 plus :data:`SLOT_COST` for different slots on a post. :func:`signhunter.assignment.assign`
 (scipy's ``linear_sum_assignment`` over the gated costs) takes the most pairs, then the least
@@ -82,18 +83,19 @@ def mahalanobis2(e: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 def _refused(old: pd.DataFrame, new: pd.DataFrame, facing_gate_deg: float) -> np.ndarray:
-    """(n_old, n_new) True where side or facing says the two serve different directions."""
-    out = np.zeros((len(old), len(new)), dtype=bool)
-    if "side" in old.columns and "side" in new.columns:
-        so = old["side"].astype(object).to_numpy()[:, None]
-        sn = new["side"].astype(object).to_numpy()[None, :]
-        known = np.isin(so, SIDES) & np.isin(sn, SIDES)
-        out |= known & (so != sn)
+    """(n_old, n_new) True where facing (where both signs have it) or else side says the two
+    serve different directions. Facing decides where it is known: the side of a sign seen from
+    far off is the coarser estimate (a sign beside the road's centre line flips it)."""
     fo, fn = _column(old, "facing_deg"), _column(new, "facing_deg")
     both = np.isfinite(fo)[:, None] & np.isfinite(fn)[None, :]
     with np.errstate(invalid="ignore"):
-        apart = np.abs(angle_diff_deg(fo[:, None], fn[None, :])) > facing_gate_deg
-    return out | (both & apart)
+        out = both & (np.abs(angle_diff_deg(fo[:, None], fn[None, :])) > facing_gate_deg)
+    if "side" in old.columns and "side" in new.columns:
+        so = old["side"].astype(object).to_numpy()[:, None]
+        sn = new["side"].astype(object).to_numpy()[None, :]
+        known = np.isin(so, SIDES) & np.isin(sn, SIDES) & ~both
+        out |= known & (so != sn)
+    return out
 
 
 def _label_differs(old: pd.DataFrame, new: pd.DataFrame, min_score: float) -> np.ndarray:

@@ -13,7 +13,8 @@ names the physical sign(s) it is about:
 * ``removed`` is right when its old sign matched a physical sign that was removed, ``added``
   when its new sign matched one that was added; a sign that matched nothing is wrong;
 * (the matching prefers a truth sign of the prediction's own label by :data:`LABEL_TIE_M`, so
-  the signs of one post, at one position, are told apart by their labels)
+  the signs of one post, at one position, are told apart by their labels; two signs of one post
+  with the same labels in both years are interchangeable: a pair of them names either)
 * an ``unsurveyed`` sign (the other survey never had it in view) makes no claim and is not
   scored (counted in ``unsurveyed``);
 * a prediction about a sign the other survey could not have seen (present in both years but
@@ -88,6 +89,10 @@ def _ratio(num: int, den: int) -> float | None:
     return None if den == 0 else num / den
 
 
+def _rounded(v: float | None) -> float | None:
+    return None if v is None else round(v, 6)
+
+
 def _f1(p: float | None, r: float | None) -> float | None:
     if p is None or r is None:
         return None
@@ -102,6 +107,15 @@ def score_changes(
     (:func:`~signhunter.changes.truth.read_truth_signs`)."""
     events = true_changes(truth, old_year, new_year)
     type_of = {tuple(k): c for *k, c in events[[*KEY, "change"]].itertuples(index=False)}
+    labels_of = {
+        tuple(k): (a, b)
+        for *k, a, b in events[[*KEY, "old_label", "new_label"]].itertuples(index=False)
+    }
+
+    def twins(a, b) -> bool:
+        """Two signs of one post with the same labels in both years: interchangeable."""
+        return a[:2] == b[:2] and labels_of[a] == labels_of[b] and None not in labels_of[a]
+
     observable = {tuple(k) for *k, ok in events[[*KEY, "observable"]].itertuples(index=False) if ok}
     ko_of, det_old = _keys(changes, "old", truth, old_year, radius_m)
     kn_of, det_new = _keys(changes, "new", truth, new_year, radius_m)
@@ -121,7 +135,9 @@ def score_changes(
                 named.setdefault(ko or kn, []).append(kind)
             continue
         if kind in PAIRED:
-            key = ko if ko is not None and ko == kn else None
+            same = ko is not None and kn is not None and (ko == kn or twins(ko, kn))
+            key = ko if same else None
+            kn = ko if same else kn
             for k in {ko, kn} - {None}:
                 named.setdefault(k, []).append(kind if k == key else "mispaired")
         else:
@@ -165,7 +181,7 @@ def score_changes(
             "found": got,
             "precision": _ratio(tp, tp + fp),
             # the ignored counted as wrong: what a user of the table sees
-            "precision_strict": _ratio(tp, tp + fp + ignored[t]),
+            "precision_strict": _rounded(_ratio(tp, tp + fp + ignored[t])),
             "recall": _ratio(got, n),
             "f1": _f1(_ratio(tp, tp + fp), _ratio(got, n)),
         }

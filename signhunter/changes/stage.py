@@ -268,10 +268,3 @@ def _names(roads: dict, limit: int = 4) -> str:
         return "no road"
     more = f" and {len(names) - limit} more" if len(names) > limit else ""
     return ", ".join(names[:limit]) + more
-
-
-def raw_distance_m(changes: pd.DataFrame) -> np.ndarray:
-    """The Haversine distance between each pair's two positions as measured (no alignment)."""
-    return haversine_m(
-        changes["old_lat"], changes["old_lon"], changes["new_lat"], changes["new_lon"]
-    )

@@ -21,8 +21,12 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def changes_command(
-    old: str = typer.Argument(..., help="The older survey's signs table (Parquet)."),
-    new: str = typer.Argument(..., help="The newer survey's signs table (Parquet)."),
+    old: str = typer.Argument(
+        ..., help="The older survey's signs table (Parquet), or its run folder."
+    ),
+    new: str = typer.Argument(
+        ..., help="The newer survey's signs table (Parquet), or its run folder."
+    ),
     output: str | None = typer.Option(
         None,
         "-o",
@@ -40,6 +44,12 @@ def changes_command(
         "--sigma",
         help="Per-axis position sigma (m) of a sign without covariance columns (grown by "
         "spread_m^2 / n_views where the table has them).",
+    ),
+    floor: float = typer.Option(
+        _D.floor_m,
+        "--floor",
+        help="Sigma (m) added on both axes to a table's own covariance (what it leaves out: "
+        "the survey's GPS bias).",
     ),
     gate: float = typer.Option(
         _D.gate_m, "--gate", help="Signs of one label farther apart (m) are never one sign."
@@ -68,8 +78,9 @@ def changes_command(
     from signhunter.changes.stage import detect_changes
     from signhunter.tables import read_table, resolve_output
 
-    config = ChangesConfig(level=level, sigma_m=sigma, gate_m=gate, align=align)
+    config = ChangesConfig(level=level, sigma_m=sigma, floor_m=floor, gate_m=gate, align=align)
     dest = resolve_output(output, "changes table")
+    old, new = (str(Path(p) / "signs.parquet") if Path(p).is_dir() else p for p in (old, new))
     old_df, new_df = read_table(old, "signs"), read_table(new, "signs")
     cams = [cameras_beside(p) if coverage else None for p in (old, new)]
     result = detect_changes(

@@ -240,3 +240,64 @@ def runtime_option(default: str):
         "need the package's optional runtime extra; the export of signhunter export-model, "
         "else one made once into the cache).",
     )
+
+
+# ------------------------------------------------------------- the engine (detect and run)
+# `--engine ray` and its settings (signhunter.engines; docs/scale.md): one panel
+
+ENGINE_PANEL = "Engine (where the work runs)"
+
+
+def engine_option():
+    from signhunter.engines import ENGINES
+
+    return choice_option(
+        "local",
+        "--engine",
+        kind="engine",
+        names=ENGINES,
+        help="Where detection (and run's tracking and condensing) runs: this process, or a Ray "
+        "cluster (the optional extra: pip install 'signhunter[ray]'; docs/scale.md)",
+    )
+
+
+def engine_options():
+    """``--address``, ``--actors``, ``--actor-device``, ``--actor-threads`` (in that order)."""
+    return (
+        typer.Option(
+            None,
+            "--address",
+            help="--engine ray: the cluster's head (HOST:PORT, ray://HOST:PORT or auto); "
+            "default: a private cluster on this machine for the run.",
+            rich_help_panel=ENGINE_PANEL,
+        ),
+        typer.Option(
+            None,
+            "--actors",
+            min=1,
+            help="--engine ray: detection actors, each holding one model (default: the "
+            "cluster's CPUs / --actor-threads, or its GPUs).",
+            rich_help_panel=ENGINE_PANEL,
+        ),
+        typer.Option(
+            "cpu",
+            "--actor-device",
+            help="--engine ray: cpu or cuda (one GPU per actor).",
+            rich_help_panel=ENGINE_PANEL,
+        ),
+        typer.Option(
+            1,
+            "--actor-threads",
+            min=1,
+            help="--engine ray: torch threads (and Ray CPUs) per actor; the tables equal the "
+            "local engine's byte for byte at the same thread count (--threads).",
+            rich_help_panel=ENGINE_PANEL,
+        ),
+    )
+
+
+def engine_config(name: str, address, actors, actor_device: str, actor_threads: int):
+    """The :class:`~signhunter.engines.EngineConfig` of the engine options (checked)."""
+    from signhunter.engines import EngineConfig
+
+    return EngineConfig(name, address, actors, actor_device, actor_threads)

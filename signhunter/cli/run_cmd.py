@@ -9,14 +9,20 @@ import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import (
+    camera_option,
     condense_method_option,
     detector_option,
     device_option,
+    engine_config,
+    engine_option,
+    engine_options,
     every_m_option,
     every_s_option,
     frames_dir_option,
+    hfov_option,
     offsets_option,
     radius_option,
+    runtime_option,
     score_threshold_option,
     segment_paths_argument,
     sign_filter_option,
@@ -30,6 +36,7 @@ from signhunter.cli.options import (
 from signhunter.pipeline import RunConfig
 
 _D = RunConfig()
+_ADDRESS, _ACTORS, _ACTOR_DEVICE, _ACTOR_THREADS = engine_options()
 
 
 def register(app: typer.Typer) -> None:
@@ -58,6 +65,9 @@ def run_command(
     transform: str = transform_option(_D.detect.transform),
     offsets: str = offsets_option(_D.detect.offsets),
     workers: int = workers_option(_D.detect.num_workers),
+    runtime: str = runtime_option(_D.detect.runtime),
+    camera: Path | None = camera_option(),
+    hfov: float | None = hfov_option(),
     device: str = device_option(_D.detect.device),
     threads: int | None = threads_option(None),
     track: Path | None = track_option(),
@@ -65,6 +75,11 @@ def run_command(
     every_s: float | None = every_s_option(),
     every_m: float | None = every_m_option(),
     time_offset: float = time_offset_option(),
+    engine: str = engine_option(),
+    address: str | None = _ADDRESS,
+    actors: int | None = _ACTORS,
+    actor_device: str = _ACTOR_DEVICE,
+    actor_threads: int = _ACTOR_THREADS,
 ) -> None:
     """Detect, track, condense and, where the data carries truth, evaluate and report.
 
@@ -89,6 +104,9 @@ def run_command(
             num_workers=workers,
             device=device,
             threads=threads,
+            runtime=runtime,
+            camera_file=None if camera is None else str(camera),
+            hfov_deg=hfov,
         ).validate(),
         track=replace(
             _D.track, method=tracker, model_dir=None if similarity is None else str(similarity)
@@ -96,6 +114,7 @@ def run_command(
         condense=replace(_D.condense, method=method, sign_filter=sign_filter),
         evaluate=EvaluateConfig(radius_m=radius, match_class=_D.evaluate.match_class),
         detector_dir=None if model is None else str(model),
+        engine=engine_config(engine, address, actors, actor_device, actor_threads),
     )
     if threads:
         import torch

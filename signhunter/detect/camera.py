@@ -120,8 +120,7 @@ class Camera:
 
     def normalized(self, u, v) -> tuple[np.ndarray, np.ndarray]:
         """Pixels ``(u, v)`` to undistorted normalised coordinates ``(x, y)`` (``x = X / Z``)."""
-        u = np.asarray(u, np.float64)
-        v = np.asarray(v, np.float64)
+        u, v = np.broadcast_arrays(np.asarray(u, np.float64), np.asarray(v, np.float64))
         if not any(self.distortion):
             return (u - self.cx) / self.fx, (v - self.cy) / self.fy
         import cv2

@@ -2,12 +2,13 @@
 
 Drawn when the run folder holds ``changes.parquet`` (:mod:`signhunter.changes.years` writes it
 into the later year's folder), on the same offline map as the signs (local flat projection,
-north up, a scale bar; no tiles): an unchanged sign as a small grey dot, an added one as a
-green dot, a removed one as a red ring with a cross at its old position, a moved one as an
-orange line from its old to its new position ending in a dot, a replaced one as a purple
-square (hover: the old and new label), an unsurveyed one (the other survey never had it in
-view) as a pale blue dot. With ``changes.json`` (the scores against a synthetic
-world's truth) a table of precision and recall per change type comes beside it.
+north up, a scale bar, no tiles; one map per road, as the roads of a survey can be kilometres
+apart): an unchanged sign as a small grey dot, an added one as a green dot, a removed one as a
+red ring with a cross at its old position, a moved one as an orange line from its old to its
+new position ending in a dot, a replaced one as a purple square (hover: the old and new
+label), an unsurveyed one (the other survey never had it in view) as a pale blue dot. With
+``changes.json`` (the scores against a synthetic world's truth) a table of precision and
+recall per change type comes beside it.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from signhunter.changes.config import CHANGE_TYPES, UNSURVEYED
 from signhunter.errors import InputError
 from signhunter.geo import local_en
 from signhunter.report.figures import FONT
+from signhunter.report.map import _north, _scale_bar
 
 CHANGE_COLOURS = {
     "unchanged": "#9a9a9a",
@@ -113,6 +115,8 @@ def changes_svg(changes: pd.DataFrame, width: int = 960, height: int = 600) -> s
                 f'<circle class="change {kind}" cx="{x:.1f}" cy="{y:.1f}" r="{radius}" '
                 f'fill="{c}" stroke="#fff" stroke-width="0.8">{t}</circle>'
             )
+    out.append(_scale_bar(width, height, scale))
+    out.append(_north(width))
     out.append("</svg>")
     return "".join(out)
 
@@ -138,12 +142,24 @@ def changes_section(
         if k != UNSURVEYED or counts.get(k, 0)
     )
     out = [f"<h2>{escape(title)}</h2>", f'<p class="meta">{legend}</p>']
-    out.append(
-        f'<figure id="map-changes">{changes_svg(changes, width, height)}<figcaption>Every sign '
-        "of this survey and the one before, by its change: removed signs at their old "
-        "position, moved ones with a line from the old position. Hover for labels, ids and "
-        "the distance.</figcaption></figure>"
+    caption = (
+        "<figcaption>Every sign of this survey and the one before, by its change: removed "
+        "signs at their old position, moved ones with a line from the old position. Hover for "
+        "labels, ids and the distance.</figcaption>"
     )
+    roads = sorted(set(map(str, changes["segment"])))
+    if len(roads) <= 1:
+        out.append(
+            f'<figure id="map-changes">{changes_svg(changes, width, height)}{caption}</figure>'
+        )
+    for i, road in enumerate(roads if len(roads) > 1 else []):  # roads can be km apart
+        part = changes[changes["segment"].astype(str) == road]
+        n = ", ".join(f"{int(v)} {k}" for k, v in part["change"].value_counts().items())
+        out.append(
+            f'<details class="changes-road"{" open" if i == 0 else ""}><summary>Road '
+            f"{escape(road)} ({escape(n)})</summary><figure>{changes_svg(part, width, height)}"
+            f"{caption}</figure></details>"
+        )
     if scores and isinstance(scores.get("per_type"), dict):
         head = "".join(
             f"<th>{h}</th>"

@@ -21,10 +21,13 @@ def by_old(result):
     return {int(r.old_sign_id): r for r in t[t["old_sign_id"].notna()].itertuples()}
 
 
+SIGMA2 = ChangesConfig(sigma_m=2.0)  # the hand arithmetic's sigma (the default is 3 m)
+
+
 def test_every_change_type_by_hand():
     # sigma 2 m each (no covariance columns): the difference of two positions has variance
     # 2 * 2^2 = 8 m^2 per axis; chi2(2 dof, 0.99) = -2 ln(0.01) = 9.2103
-    r = detect_changes(signs(OLD), signs(NEW))
+    r = detect_changes(signs(OLD), signs(NEW), SIGMA2)
     old = by_old(r)
     # 3 m: d2 = 3^2 / 8 = 1.125 <= 9.21: unchanged, distance 3
     assert old[0].change == "unchanged" and old[0].new_sign_id == 10
@@ -67,7 +70,7 @@ def test_beyond_the_gate_is_removed_and_added():
 
 def test_another_label_not_at_the_same_place_is_not_replaced():
     # 10 m and another label: d2 = 100 / 8 = 12.5 > 9.21: two signs, removed and added
-    r = detect_changes(signs([(0, "R2-1", 0, 0)]), signs([(1, "R2-2", 10, 0)]))
+    r = detect_changes(signs([(0, "R2-1", 0, 0)]), signs([(1, "R2-2", 10, 0)]), SIGMA2)
     assert sorted(r.table["change"]) == ["added", "removed"]
 
 
@@ -117,7 +120,7 @@ def test_spread_grows_the_sigma():
     cov, source = sign_covariances(df, 2.0)
     assert cov[0].tolist() == [[8.0, 0.0], [0.0, 8.0]] and source.tolist() == ["spread"]
     new = signs([(1, "R1-1", 12, 0)], spread_m=[4.0], n_views=[4])
-    row = detect_changes(df, new).table.iloc[0]
+    row = detect_changes(df, new, SIGMA2).table.iloc[0]
     assert row.d2 == pytest.approx(144 / 16) and row.change == "unchanged"  # 9.0 <= 9.21
 
 
@@ -139,6 +142,10 @@ def test_opposite_facing_or_side_is_never_paired():
     old, new = signs([(0, "R1-1", 0, 0)], side=["left"]), signs([(1, "R1-1", 1, 0)], side=["right"])
     assert sorted(detect_changes(old, new).table["change"]) == ["added", "removed"]
     new = signs([(1, "R1-1", 1, 0)], side=["unknown"])
+    assert detect_changes(old, new).table["change"].tolist() == ["unchanged"]
+    # where both have a facing, it decides: sides left/right but faces 3 degrees apart
+    old = signs([(0, "R1-1", 0, 0)], side=["left"], facing_deg=[118.0])
+    new = signs([(1, "R1-1", 1, 0)], side=["right"], facing_deg=[121.0])
     assert detect_changes(old, new).table["change"].tolist() == ["unchanged"]
 
 

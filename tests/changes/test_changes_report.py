@@ -40,3 +40,14 @@ def test_survey_years(tmp_path):
     assert survey_years([tmp_path]) == [(2012, tmp_path / "2012"), (2013, tmp_path / "2013")]
     assert survey_years([tmp_path / "2012"]) is None  # one year: the one-year run
     assert survey_years([tmp_path, tmp_path / "2012"]) is None
+
+
+def test_one_map_per_road(tmp_path):
+    old = signs(OLD).assign(segment=["seg_000", "seg_000", "seg_001", "seg_001"])
+    new = signs(NEW).assign(segment=["seg_000", "seg_000", "seg_001", "seg_001"])
+    write_table(new, tmp_path / "signs.parquet", "signs")
+    detect_changes(old, new).write(tmp_path / "changes.parquet")
+    page = build_report(load_run(tmp_path))
+    assert page.count('<details class="changes-road"') == 2
+    assert "<summary>Road seg_000 (1 unchanged, 1 moved)</summary>" in page
+    assert "Changes since the last survey" in page  # no year in these tables

@@ -32,7 +32,6 @@ def fake_run(paths, run_dir, config=None, progress=None):
     return RunSummary(run_dir=run_dir, signs=len(table))
 
 
-@pytest.mark.slow  # a synthetic world of 2 x 2 frames, then the changes: about 4 s
 def test_run_years_writes_changes_and_scores(world, tmp_path, monkeypatch):
     monkeypatch.setattr(signhunter.pipeline, "run_pipeline", fake_run)
     years = survey_years([world])

@@ -101,6 +101,8 @@ def test_undistortion_matches_opencv():
     np.testing.assert_allclose(np.stack([x, y], 1), want, rtol=1e-12)
     naive = (u - 960.0) / 1000.0
     assert (np.abs(x) > np.abs(naive)).all()  # barrel distortion pulled the corners in
+    edge = cam.bearing_deg(np.array([0.0, 960.0]))  # rows default to the principal point's
+    assert edge[1] == pytest.approx(0.0) and edge[0] < -math.degrees(math.atan(0.96))
 
 
 def test_scaled_to_a_resize_and_refused_for_a_crop():
@@ -197,3 +199,40 @@ def test_resolve_cameras_reads_the_exif_focal_length(tmp_path):
     cam = cams.for_frame("a", 360, 240)
     assert cam.source == "exif" and cam.fx == pytest.approx(24 * 360 / 36)
     assert "from EXIF" in cams.describe()
+
+
+def test_the_run_key_holds_a_camera_other_than_the_trained_one():
+    """Parts detected for another camera are never reused; the trained camera keeps the key."""
+    from signhunter.detect.config import DetectConfig
+    from signhunter.detect.parts import run_key
+
+    frames = pd.DataFrame(
+        {
+            "segment": ["a"],
+            "image": ["x.jpg"],
+            "frame": [0],
+            "camera_lat": [44.0],
+            "camera_lon": [-73.0],
+            "camera_heading": [10.0],
+            "width": [1920],
+            "height": [1080],
+        }
+    )
+    cfg = DetectConfig(num_workers=0)
+    base = run_key(frames, "m", cfg, ["sign"])
+    assert run_key(frames, "m", cfg, ["sign"], resolve_cameras(frames, {})) == base
+    wide = run_key(frames, "m", cfg, ["sign"], resolve_cameras(frames, {}, hfov_deg=90))
+    assert wide != base
+
+
+def test_distorted_boxes_are_ranged_and_beared_from_undistorted_points():
+    import cv2
+
+    cam = Camera(1920, 1080, 1000.0, 1000.0, 960.0, 540.0, (-0.3, 0.1, 0.0, 0.0))
+    box = np.array([[1700.0, 200.0, 1740.0, 260.0]])
+    pts = np.array([[[1720.0, 230.0]], [[1720.0, 200.0]], [[1720.0, 260.0]]])
+    n = cv2.undistortPoints(pts, cam.matrix, np.array(cam.distortion)).reshape(-1, 2)
+    h_trained = (n[2, 1] - n[1, 1]) * TRAINED_FOCAL_PX
+    fwd, left = camera_offsets("size", _range_model(), cam, box, ["R1-1"], 1920, 1080, [1], [0])
+    assert fwd[0] == pytest.approx(1200.0 / h_trained)
+    assert left[0] == pytest.approx(-n[0, 0] * fwd[0])

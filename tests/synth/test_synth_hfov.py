@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pandas as pd
-import pytest
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
@@ -19,7 +18,6 @@ def _synth(out, hfov):
     )
 
 
-@pytest.mark.slow
 def test_synth_hfov_renders_the_same_signs_through_a_wider_lens(tmp_path):
     for hfov in (65, 90):
         r = _synth(tmp_path / f"w{hfov}", hfov)
