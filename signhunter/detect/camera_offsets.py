@@ -1,13 +1,15 @@
 """Camera-frame offsets of boxes seen by a camera other than the one the models were trained on.
 
-The size prior's ``K = h Z = f H`` (:mod:`signhunter.detect.ranging`) was fitted on the trained
-camera (:data:`~signhunter.detect.camera.TRAINED_FOCAL_PX`): under a camera of vertical focal
-length ``fy`` the same sign at the same range is ``fy / f_model`` times as tall, so
-``K_new = K * fy / f_model`` (done here by measuring the box height in the trained camera's
-pixels: ``h' = (y_bottom - y_top) * f_model`` in undistorted normalised coordinates, and
-``Z = K / h'``). The GPS subnet also learned its range from apparent size on the trained camera:
-its range is converted the same way, ``Z_net' = Z_net * fy / f_model`` (a box of the same pixel
-height is that much nearer or farther). The lateral offset of every source follows the range
+The size prior's ``K = h Z = f H`` (:mod:`signhunter.detect.ranging`) was fitted on frames of
+the focal length it records (``RangeModel.reference_focal_px``: the camera's where known, as in
+the shipped ``range.json``, else the fitted ``focal_px``): under a camera of vertical focal
+length ``fy`` the same sign at the same range is ``fy / f_prior`` times as tall, so
+``K_new = K * fy / f_prior`` (done here by measuring the box height in the prior's own pixels:
+``h' = (y_bottom - y_top) * f_prior`` in undistorted normalised coordinates, and
+``Z = K / h'``). The GPS subnet learned its range from apparent size on the trained camera
+(:data:`~signhunter.detect.camera.TRAINED_FOCAL_PX`): its range is converted the same way,
+``Z_net' = Z_net * fy / TRAINED_FOCAL_PX`` (a box of the same pixel height is that much nearer
+or farther). The lateral offset of every source follows the range
 along the bearing ray of the box centre under the camera: ``left = -x Z`` with ``x = (u - cx) /
 fx`` after undistortion (:meth:`~signhunter.detect.camera.Camera.normalized`).
 
@@ -24,16 +26,18 @@ from signhunter.detect import ranging
 from signhunter.detect.camera import TRAINED_FOCAL_PX, Camera
 
 
-def box_geometry(camera: Camera, boxes) -> tuple[np.ndarray, np.ndarray]:
+def box_geometry(
+    camera: Camera, boxes, focal_px: float = TRAINED_FOCAL_PX
+) -> tuple[np.ndarray, np.ndarray]:
     """``(x, h')`` of boxes ``(N, 4)`` (pixel edges): the undistorted normalised column of each
-    box centre and its height in the trained camera's pixels (top and bottom edge undistorted
-    at the centre column)."""
+    box centre and its height in the pixels of a camera of focal length ``focal_px`` (top and
+    bottom edge undistorted at the centre column)."""
     boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
     u = 0.5 * (boxes[:, 0] + boxes[:, 2])
     v = np.concatenate([0.5 * (boxes[:, 1] + boxes[:, 3]), boxes[:, 1], boxes[:, 3]])
     x, y = camera.normalized(np.tile(u, 3), v)
     n = len(boxes)
-    return x[:n], (y[2 * n :] - y[n : 2 * n]) * TRAINED_FOCAL_PX
+    return x[:n], (y[2 * n :] - y[n : 2 * n]) * focal_px
 
 
 def camera_offsets(
@@ -55,11 +59,12 @@ def camera_offsets(
     if camera.is_trained():
         return ranging.apply_offsets(source, model, boxes, labels, width, height, forward_m, left_m)
     boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
-    x, h_trained = box_geometry(camera, boxes)
     fwd_net = np.asarray(forward_m, np.float64) * (camera.fy / TRAINED_FOCAL_PX)
     if source == "network":
+        x, _ = box_geometry(camera, boxes)
         return fwd_net, -x * fwd_net
-    h = np.maximum(h_trained, 1.0) * np.exp(-model.config.height_bias)
+    x, h_prior = box_geometry(camera, boxes, model.reference_focal_px)  # the prior's pixels
+    h = np.maximum(h_prior, 1.0) * np.exp(-model.config.height_bias)
     fwd_size = model.k_of(labels) / h
     if source == "size":
         return fwd_size, -x * fwd_size

@@ -86,6 +86,15 @@ class RangeModel:
     spread_default: float = 0.0
     counts: dict[str, int] = field(default_factory=dict)
     config: RangeConfig = RangeConfig()
+    # the focal length (px) of the camera the frames it was fitted on were taken with, where
+    # known exactly (the size prior's pixels, signhunter.detect.camera_offsets); None: the
+    # fitted ``focal_px`` stands for it
+    camera_focal_px: float | None = None
+
+    @property
+    def reference_focal_px(self) -> float:
+        """The focal length ``K`` is in pixels of: the camera's where known, else the fit's."""
+        return self.camera_focal_px if self.camera_focal_px is not None else self.focal_px
 
     def __post_init__(self):
         values = [self.k_default, self.focal_px, *self.k.values()]
@@ -317,6 +326,9 @@ def read_range_model(path: str | Path) -> RangeModel:
             k={str(c): float(v) for c, v in dict(m["k"]).items()},
             k_default=float(m["k_default"]),
             focal_px=float(m["focal_px"]),
+            camera_focal_px=(
+                None if m.get("camera_focal_px") is None else float(m["camera_focal_px"])
+            ),
             spread={str(c): float(v) for c, v in dict(m.get("spread", {})).items()},
             spread_default=float(m.get("spread_default", 0.0)),
             counts={str(c): int(v) for c, v in dict(m.get("counts", {})).items()},

@@ -62,7 +62,7 @@ def test_train_range_then_detect_fuses_and_records_it(world, tmp_path):
     net = tmp_path / "net.parquet"
     result = _detect(root, model, net)
     assert result.exit_code == 0, result.output
-    assert "(network offsets)" in result.output  # auto, and no range.json yet
+    assert "(network offsets;" in result.output  # auto, and no range.json yet
     # the untrained detector's boxes miss the signs: measure on truth boxes 1 px taller
     truth = tmp_path / "truth-dets.parquet"
     _truth_detections(root, truth)
@@ -95,8 +95,11 @@ def test_train_range_then_detect_fuses_and_records_it(world, tmp_path):
     size = tmp_path / "size.parquet"
     assert _detect(root, model, size, "--offsets", "size").exit_code == 0
     s = read_table(size, "detections")
-    h = np.maximum((s["y2"] - s["y1"]).to_numpy(), 1.0)
-    h = h * np.exp(-doc["model"]["config"]["height_bias"])
+    # no camera given: 65 degrees across these 192 px frames (f = 96 / tan 32.5 deg), and the
+    # box heights measured in the pixels of the prior's own focal length (its focal_px)
+    f_camera = (world_mod.W / 2) / np.tan(np.radians(65.0 / 2))
+    h = (s["y2"] - s["y1"]).to_numpy() * doc["model"]["focal_px"] / f_camera
+    h = np.maximum(h, 1.0) * np.exp(-doc["model"]["config"]["height_bias"])
     k = np.array([doc["model"]["k"].get(c, doc["model"]["k_default"]) for c in s["label"]])
     np.testing.assert_allclose(s["forward_m"], k / h, rtol=1e-5)
 

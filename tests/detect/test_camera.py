@@ -26,7 +26,10 @@ from signhunter.io.exif import ExifLens
 
 
 def _range_model():
-    return ranging.RangeModel(k={"R1-1": 1200.0}, k_default=1000.0, focal_px=1517.9)
+    # fitted focal 1517.9 px; K in pixels of the trained camera (as the shipped range.json)
+    return ranging.RangeModel(
+        k={"R1-1": 1200.0}, k_default=1000.0, focal_px=1517.9, camera_focal_px=TRAINED_FOCAL_PX
+    )
 
 
 def test_focal_from_hfov_is_half_width_over_tan_half_angle():
@@ -67,7 +70,7 @@ def test_the_size_prior_rescales_k_by_the_focal_length():
     h = 40.0
     box = np.array([[1000.0, 300.0, 1030.0, 300.0 + h]])
     fwd, left = camera_offsets("size", _range_model(), cam, box, ["R1-1"], 1920, 1080, [1], [0])
-    k_new = 1200.0 * 960.0 / TRAINED_FOCAL_PX  # K_new = K * f_new / f_model
+    k_new = 1200.0 * 960.0 / TRAINED_FOCAL_PX  # K_new = K * f_new / f_prior
     assert fwd[0] == pytest.approx(k_new / h)
     assert left[0] == pytest.approx(-(1015.0 - 960.0) / 960.0 * fwd[0])
     # the network's range scales the same way; its lateral offset follows the bearing ray
@@ -236,3 +239,14 @@ def test_distorted_boxes_are_ranged_and_beared_from_undistorted_points():
     fwd, left = camera_offsets("size", _range_model(), cam, box, ["R1-1"], 1920, 1080, [1], [0])
     assert fwd[0] == pytest.approx(1200.0 / h_trained)
     assert left[0] == pytest.approx(-n[0, 0] * fwd[0])
+
+
+def test_a_size_prior_fitted_on_another_camera_rescales_from_its_own_focal_length():
+    """Without the exact camera focal (a range.json fitted by train range on one's own frames),
+    K is in pixels of the fitted focal_px: 1200 * 960 / 800 at 90 degrees across 1920 px."""
+    own = ranging.RangeModel(k={"R1-1": 1200.0}, k_default=1000.0, focal_px=800.0)
+    assert own.reference_focal_px == 800.0
+    cam = from_hfov(1920, 1080, 90.0)  # f 960 px
+    box = np.array([[1000.0, 300.0, 1030.0, 340.0]])
+    fwd, _ = camera_offsets("size", own, cam, box, ["R1-1"], 1920, 1080, [1], [0])
+    assert fwd[0] == pytest.approx(1200.0 * 960.0 / 800.0 / 40.0)
