@@ -3,7 +3,8 @@
     .venv/bin/python -m benchmarks.video_input SEGMENT OUT [--threads N]
 
 ``SEGMENT``: one segment folder of a synthetic world (its truth beside it). Its JPEGs become an
-MPEG-4 video at its own frame rate (1 fps, quality scale 2) named after the segment, its
+H.264 video at its own frame rate (1 fps; ``--crf``, 12 by default: a dashcam's high-quality
+setting; ``--codec mpeg4`` for MPEG-4 part 2 at quality scale 2) named after the segment, its
 recorded camera poses a GPX track (GPX 1.0, with the course) one point a second from a fixed
 UTC time that is also the video's ``creation_time``. Then ``signhunter run`` on the folder and
 ``signhunter run`` on the video (sampled back every second into its sidecar folder) write two
@@ -29,7 +30,9 @@ def _iso(t: float) -> str:
     return datetime.fromtimestamp(t, timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
-def write_video_and_track(segment: Path, out: Path) -> tuple[Path, Path]:
+def write_video_and_track(
+    segment: Path, out: Path, codec: str = "libx264", crf: int = 12
+) -> tuple[Path, Path]:
     """``(video, gpx)`` of ``segment``'s frames and camera poses, named after the segment."""
     import av
 
@@ -42,10 +45,10 @@ def write_video_and_track(segment: Path, out: Path) -> tuple[Path, Path]:
     video = out / f"{segment.name}.mp4"
     with av.open(str(video), "w", options={"movflags": "faststart"}) as c:
         c.metadata["creation_time"] = _iso(T0)
-        stream = c.add_stream("mpeg4", rate=1)
+        stream = c.add_stream(codec, rate=1)
         first = read_image(root / poses["image"][0])
         stream.width, stream.height, stream.pix_fmt = first.shape[1], first.shape[0], "yuv420p"
-        stream.options = {"qscale": "2"}
+        stream.options = {"qscale": "2"} if codec == "mpeg4" else {"crf": str(crf)}
         for image in poses["image"]:
             frame = av.VideoFrame.from_ndarray(
                 np.ascontiguousarray(read_image(root / image)), "rgb24"
@@ -99,11 +102,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("segment", type=Path)
     ap.add_argument("out", type=Path)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--codec", default="libx264", choices=("libx264", "mpeg4"))
+    ap.add_argument("--crf", type=int, default=12)
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
-    video, gpx = write_video_and_track(a.segment, a.out)
+    video, gpx = write_video_and_track(a.segment, a.out, a.codec, a.crf)
     threads = ["--threads", str(a.threads)]
-    _run(["run", str(a.segment), "-o", str(a.out / "run-jpeg"), *threads])
+    if not (a.out / "run-jpeg" / "signs.parquet").is_file():  # the folder's run, once
+        _run(["run", str(a.segment), "-o", str(a.out / "run-jpeg"), *threads])
     _run(["run", str(video), "--track", str(gpx), "-o", str(a.out / "run-video"), *threads])
     for name in ("run-jpeg", "run-video"):
         truth = ["--truth", str(a.segment), "--radius", "15", "-o", str(a.out / f"eval-{name}")]
@@ -113,7 +119,11 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("run-jpeg", "run-video"):
         m = json.loads((a.out / f"eval-{name}" / "metrics.json").read_text())
         metrics[name] = {k: m.get(k) for k in keys}
-    report = {"segment": str(a.segment), "signs": compare(a.out / "run-jpeg", a.out / "run-video")}
+    report = {
+        "segment": str(a.segment),
+        "video": f"{a.codec} crf {a.crf}" if a.codec != "mpeg4" else "mpeg4 qscale 2",
+    }
+    report["signs"] = compare(a.out / "run-jpeg", a.out / "run-video")
     report["metrics"] = metrics
     (a.out / "video_input.json").write_text(json.dumps(report, indent=2) + "\n")
     print(json.dumps(report, indent=2))

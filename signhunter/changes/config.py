@@ -5,17 +5,16 @@ Where each default comes from (docs/changes.md):
 * ``level`` 0.99: the chi-square level of the "same place" test. A sign whose two positions
   differ by less than the 99 % ellipse of their combined uncertainty is *not* moved; one in a
   hundred unchanged signs is called moved when the uncertainties are right.
-* ``sigma_m`` 3.0 m: the per-axis sigma of a sign's position where the table carries no
+* ``sigma_m`` 2.5 m: the per-axis sigma of a sign's position where the table carries no
   covariance. With ``spread_m`` and ``n_views`` the variance grows by ``spread_m**2 /
-  n_views`` (the standard error of the track's mean). Chosen on the held-out ``data/test``
-  segments (112 true signs of the shipped pipeline, docs/changes.md): the median of
-  ``|e|^2 / sigma^2`` over their true errors ``e`` is 1.33 at 3 m, against the chi-square's 1.39
-  (3.00 at 2 m: a 2 m sigma calls too many unchanged signs moved).
-* ``floor_m``: added (squared, on both axes) to a covariance a table carries: what a sign's
-  own covariance leaves out (the survey's GPS bias, the range bias its views share). Chosen on
-  the held-out ``data/test`` segments (docs/changes.md): there the shipped pipeline's own
-  covariances put 86 % of the true errors inside their 99 % ellipse; with a floor of 2.5 m,
-  99 %, what the chi-square law promises at ``level``.
+  n_views`` (the standard error of the track's mean). Chosen on data/val (133 true signs of
+  the shipped pipeline, docs/changes.md): the median of ``|e|^2 / sigma^2`` over their true
+  errors ``e`` is 1.61 at 2.5 m and 1.12 at 3 m, against the chi-square's 1.39.
+* ``floor_m`` 1.5 m: added (squared, on both axes) to a covariance a table carries: what a
+  sign's own covariance leaves out (the survey's GPS bias, the range bias its views share).
+  Chosen on data/val: the shipped pipeline's own covariances put 85 % of the true errors inside
+  their 99 % ellipse; with a floor of 1 m 97.7 %, of 1.5 m 99.2 %, what the chi-square law
+  promises at ``level``.
 * ``gate_m`` 25 m: two signs of the same label farther apart than this are never one sign
   (a post moved across a driveway or to the next pole is still the same sign; beyond, it is
   one sign removed and another added).
@@ -58,8 +57,8 @@ def _positive(name: str, value) -> None:
 @dataclass(frozen=True)
 class ChangesConfig:
     level: float = 0.99
-    sigma_m: float = 3.0
-    floor_m: float = 2.5
+    sigma_m: float = 2.5
+    floor_m: float = 1.5
     gate_m: float = 25.0
     facing_gate_deg: float = 90.0
     align: bool = True

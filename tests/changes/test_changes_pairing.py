@@ -84,13 +84,13 @@ def test_the_same_label_wins_over_a_nearer_replacement():
 
 
 def test_covariance_columns_decide_the_test():
-    # 3 m east apart. Without covariance: d2 = 9 / 8 = 1.125, unchanged. With a covariance of
-    # 0.25 m^2 per axis in each table and no floor: S = 0.5 m^2 per axis, d2 = 9 / 0.5 = 18 >
-    # 9.21: moved. With the default floor of 2.5 m: S = 2 (0.25 + 6.25) = 13, d2 = 9 / 13.
+    # 3 m east apart. With a covariance of 0.25 m^2 per axis in each table and no floor:
+    # S = 0.5 m^2 per axis, d2 = 9 / 0.5 = 18 > 9.21: moved. With the default floor of 1.5 m:
+    # S = 2 (0.25 + 2.25) = 5, d2 = 9 / 5: unchanged.
     cov = {"cov_ee_m2": [0.25], "cov_en_m2": [0.0], "cov_nn_m2": [0.25]}
     old, new = signs([(0, "R1-1", 0, 0)], **cov), signs([(1, "R1-1", 3, 0)], **cov)
     floored = detect_changes(old, new).table.iloc[0]
-    assert (floored.change, floored.d2) == ("unchanged", pytest.approx(9 / 13))
+    assert (floored.change, floored.d2) == ("unchanged", pytest.approx(9 / 5))
     no_floor = ChangesConfig(floor_m=0.0)
     r = detect_changes(old, new, no_floor)
     assert r.table["change"].tolist() == ["moved"]
