@@ -4,7 +4,8 @@
 
 ``SEGMENT``: one segment folder of a synthetic world (its truth beside it). Its JPEGs become an
 H.264 video at its own frame rate (1 fps; ``--crf``, 12 by default: a dashcam's high-quality
-setting; ``--codec mpeg4`` for MPEG-4 part 2 at quality scale 2) named after the segment, its
+setting; ``--codec libx264rgb --crf 0`` lossless; ``--codec mpeg4`` for MPEG-4 part 2 at
+quality scale 2) named after the segment, its
 recorded camera poses a GPX track (GPX 1.0, with the course) one point a second from a fixed
 UTC time that is also the video's ``creation_time``. Then ``signhunter run`` on the folder and
 ``signhunter run`` on the video (sampled back every second into its sidecar folder) write two
@@ -47,7 +48,8 @@ def write_video_and_track(
         c.metadata["creation_time"] = _iso(T0)
         stream = c.add_stream(codec, rate=1)
         first = read_image(root / poses["image"][0])
-        stream.width, stream.height, stream.pix_fmt = first.shape[1], first.shape[0], "yuv420p"
+        pix = "rgb24" if codec == "libx264rgb" else "yuv420p"  # libx264rgb crf 0: lossless
+        stream.width, stream.height, stream.pix_fmt = first.shape[1], first.shape[0], pix
         stream.options = {"qscale": "2"} if codec == "mpeg4" else {"crf": str(crf)}
         for image in poses["image"]:
             frame = av.VideoFrame.from_ndarray(
@@ -102,15 +104,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("segment", type=Path)
     ap.add_argument("out", type=Path)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--codec", default="libx264", choices=("libx264", "mpeg4"))
+    ap.add_argument("--codec", default="libx264", choices=("libx264", "libx264rgb", "mpeg4"))
     ap.add_argument("--crf", type=int, default=12)
+    ap.add_argument(
+        "--frame-format",
+        default="jpeg",
+        choices=("jpeg", "png"),
+        help="png: sampled with `signhunter frames --frame-format png` (the decoded pixels)",
+    )
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     video, gpx = write_video_and_track(a.segment, a.out, a.codec, a.crf)
     threads = ["--threads", str(a.threads)]
     if not (a.out / "run-jpeg" / "signs.parquet").is_file():  # the folder's run, once
         _run(["run", str(a.segment), "-o", str(a.out / "run-jpeg"), *threads])
-    _run(["run", str(video), "--track", str(gpx), "-o", str(a.out / "run-video"), *threads])
+    if a.frame_format == "png":  # sampled into a frames folder named after the segment
+        frames = a.out / "png" / a.segment.name
+        _run(
+            ["frames", str(video), "--track", str(gpx), "-o", str(frames), "--frame-format", "png"]
+        )
+        _run(["run", str(frames), "-o", str(a.out / "run-video"), *threads])
+    else:
+        _run(["run", str(video), "--track", str(gpx), "-o", str(a.out / "run-video"), *threads])
     for name in ("run-jpeg", "run-video"):
         truth = ["--truth", str(a.segment), "--radius", "15", "-o", str(a.out / f"eval-{name}")]
         _run(["evaluate", str(a.out / name / "signs.parquet"), *truth])
@@ -122,6 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "segment": str(a.segment),
         "video": f"{a.codec} crf {a.crf}" if a.codec != "mpeg4" else "mpeg4 qscale 2",
+        "frames": a.frame_format,
     }
     report["signs"] = compare(a.out / "run-jpeg", a.out / "run-video")
     report["metrics"] = metrics

@@ -7,6 +7,7 @@ video among their paths becomes its frames folder, sampled once and then reused.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import typer
@@ -40,6 +41,11 @@ def frames_command(
     every_s: float | None = every_s_option(),
     every_m: float | None = every_m_option(),
     time_offset: float = time_offset_option(),
+    image_format: str = typer.Option(
+        "jpeg",
+        "--frame-format",
+        help="jpeg (quality 95) or png: the decoded pixels kept exactly, in larger files.",
+    ),
 ) -> None:
     """Sample a video into geotagged frames: every second (or every few metres) a JPEG placed
     on its GPS track (GPX, NMEA or CSV) by time, and frames.parquet beside them.
@@ -52,7 +58,7 @@ def frames_command(
     from signhunter.io.video_sidecar import default_folder, resolve_track, sample_to_folder
 
     console = stderr_console()
-    sampling = sampling_of(every_s, every_m, time_offset)
+    sampling = replace(sampling_of(every_s, every_m, time_offset), image_format=image_format)
     track_path = resolve_track(video, track)
     folder = default_folder(video) if output is None else output
     result = _with_bar(

@@ -33,6 +33,7 @@ from signhunter.geo import haversine_m
 from signhunter.io.gps_tracks import GpsTrack
 
 IMAGES_DIR = "images"
+IMAGE_FORMATS = {"jpeg": ".jpg", "png": ".png"}  # format -> file suffix
 TABLE_NAME = "frames.parquet"
 
 
@@ -46,6 +47,7 @@ class Sampling:
     time_offset_s: float = 0.0
     min_move_m: float = 1.0
     jpeg_quality: int = 95
+    image_format: str = "jpeg"  # or "png": the decoded pixels kept exactly (larger files)
 
     def __post_init__(self) -> None:
         checks = (
@@ -61,6 +63,10 @@ class Sampling:
             raise ConfigError(f"min_move_m {self.min_move_m}: expected metres >= 0")
         if not 1 <= int(self.jpeg_quality) <= 100:
             raise ConfigError(f"jpeg_quality {self.jpeg_quality}: expected 1 to 100")
+        if self.image_format not in IMAGE_FORMATS:
+            from signhunter.errors import unknown_name
+
+            raise unknown_name("frame image format", self.image_format, IMAGE_FORMATS)
 
     def describe(self) -> str:
         every = f"every {self.every_m:g} m" if self.every_m else f"every {self.every_s:g} s"
@@ -163,11 +169,16 @@ def _no_overlap(video: Path, track: GpsTrack, start: float, duration: float, how
     )
 
 
-def _jpeg(frame, quality: int) -> bytes:
+def _encode(frame, sampling: Sampling) -> bytes:
+    """The frame as the sampling's image file: JPEG at its quality, or PNG (lossless)."""
     from PIL import Image
 
     buf = io.BytesIO()
-    Image.fromarray(frame.to_ndarray(format="rgb24")).save(buf, "JPEG", quality=quality)
+    image = Image.fromarray(frame.to_ndarray(format="rgb24"))
+    if sampling.image_format == "png":
+        image.save(buf, "PNG")
+    else:
+        image.save(buf, "JPEG", quality=sampling.jpeg_quality)
     return buf.getvalue()
 
 
@@ -278,8 +289,8 @@ def sample_video(
                 if not math.isfinite(heading):  # the track never moved to give a bearing
                     result.stationary += 1
                     continue
-                image = f"{IMAGES_DIR}/{index:06d}.jpg"
-                data = _jpeg(frame, sampling.jpeg_quality)
+                image = f"{IMAGES_DIR}/{index:06d}{IMAGE_FORMATS[sampling.image_format]}"
+                data = _encode(frame, sampling)
                 atomic_write(out_dir / image, lambda f, data=data: f.write(data))
                 kept = (lat, lon)
                 result.written += 1

@@ -1,7 +1,7 @@
 """A video's frames folder: sampled once, reused while the video, track and settings stay.
 
 ``signhunter frames VIDEO -o DIR`` and a video given to ``detect`` / ``inspect`` / ``run``
-write the same folder: ``images/NNNNNN.jpg`` (NNNNNN: the frame's index in the video),
+write the same folder: ``images/NNNNNN.jpg`` (or ``.png``; NNNNNN: the frame's index in the video),
 ``frames.parquet`` (a frames table, so the folder is a segment every command reads) and
 ``signature.json`` last, recording the video's and track's path, size and modification time
 and the sampling settings. A command given the video again finds the signature equal and
@@ -23,7 +23,7 @@ from signhunter.io.video import IMAGES_DIR, TABLE_NAME, Sampling, VideoSampled, 
 
 SIGNATURE_NAME = "signature.json"
 SIGNATURE_VERSION = 1
-_IMAGE_NAME = re.compile(r"\d{6}\.jpg")
+_IMAGE_NAME = re.compile(r"\d{6}\.(jpg|png)")
 
 
 def default_folder(video: Path) -> Path:

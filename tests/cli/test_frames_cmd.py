@@ -47,6 +47,25 @@ def test_frames_writes_a_frames_table_segment(drive, tmp_path):
     assert "frames 1" in result.output and "problems         none" in result.output
 
 
+def test_png_frames_keep_the_decoded_pixels_exactly(drive, tmp_path):
+    import av
+    import numpy as np
+
+    from signhunter.io.images import read_image
+
+    video, track = drive
+    out = tmp_path / "png"
+    result = _invoke("frames", video, "--track", track, "-o", out, "--frame-format", "png")
+    assert result.exit_code == 0, result.output
+    table = pd.read_parquet(out / "frames.parquet")
+    assert all(name.endswith(".png") for name in table["image"])
+    with av.open(str(video)) as c:  # frame 20 of the video, decoded here
+        decoded = [f.to_ndarray(format="rgb24") for f in c.decode(video=0)][20]
+    assert np.array_equal(read_image(out / table["image"][2]), decoded)
+    bad = _invoke("frames", video, "--track", track, "-o", tmp_path / "x", "--frame-format", "gif")
+    assert bad.exit_code == 2 and "expected one of jpeg, png" in bad.output
+
+
 def test_frames_finds_the_track_beside_the_video_and_writes_the_sidecar(drive):
     video, _ = drive
     result = _invoke("frames", video, "--every-m", "15.5")
