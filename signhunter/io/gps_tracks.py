@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from datetime import date, datetime, timezone
+from datetime import timezone
 from functools import cached_property
 from pathlib import Path
 
@@ -33,8 +33,6 @@ from signhunter.geo import HAVERSINE_R, bearing_deg
 from signhunter.io.trajectory import MIN_MOVE_M
 
 EPOCH_FROM = 946684800.0  # 2000-01-01T00:00:00Z: a number at least this is Unix seconds
-MIN_SPEED_KMH = 1.0  # below this an NMEA course over ground is noise
-KNOT_KMH = 1.852
 TRACK_SUFFIXES = (".gpx", ".nmea", ".csv")  # a video's track beside it, in this order
 # what a track's times count: Unix seconds (UTC); seconds of an unknown day (NMEA without a
 # date); seconds of the video (0 = its first frame)
@@ -203,11 +201,13 @@ def read_track(path: str | Path) -> GpsTrack:
     if suffix == ".gpx" or (suffix not in (".nmea", ".csv") and head == "<"):
         return read_gpx(text, path)
     if suffix == ".nmea" or (suffix != ".csv" and head == "$"):
+        from signhunter.io.nmea import read_nmea
+
         return read_nmea(text, path)
     return read_csv_track(text, path)
 
 
-def _finish(points: list[tuple], path: Path, clock: str, skipped: dict) -> GpsTrack:
+def finish_track(points: list[tuple], path: Path, clock: str, skipped: dict) -> GpsTrack:
     """A track from ``(time, lat, lon, heading)`` points: sorted, one point per time (the
     first; a later one's heading fills a missing one), bad positions left out and counted."""
     by_time: dict[float, list] = {}
@@ -264,107 +264,7 @@ def read_gpx(text: str, path: Path) -> GpsTrack:
             + (f" ({skipped['no time']} without one)" if skipped["no time"] else ""),
             path,
         )
-    return _finish(points, path, "utc", skipped)
-
-
-def _checksum_ok(sentence: str) -> bool:
-    body, star, given = sentence[1:].partition("*")
-    if not star or len(given.strip()) < 2:
-        return False
-    value = 0
-    for ch in body:
-        value ^= ord(ch)
-    try:
-        return value == int(given.strip()[:2], 16)
-    except ValueError:
-        return False
-
-
-def _nmea_degrees(value: str, hemisphere: str) -> float:
-    """``ddmm.mmmm`` (or ``dddmm.mmmm``) and N/S/E/W to signed degrees."""
-    raw = float(value)
-    deg = int(raw // 100)
-    out = deg + (raw - 100 * deg) / 60.0
-    if hemisphere.upper() in ("S", "W"):
-        return -out
-    if hemisphere.upper() not in ("N", "E"):
-        raise ValueError(f"hemisphere {hemisphere!r}")
-    return out
-
-
-def _seconds_of_day(value: str) -> float:
-    hh, mm, ss = int(value[0:2]), int(value[2:4]), float(value[4:])
-    if not (0 <= hh < 24 and 0 <= mm < 60 and 0 <= ss < 61):
-        raise ValueError(f"time {value!r}")
-    return hh * 3600 + mm * 60 + ss
-
-
-def read_nmea(text: str, path: Path) -> GpsTrack:
-    skipped = {"bad checksum": 0, "no fix": 0, "unreadable sentence": 0}
-    entries = []  # [seconds of day, date or None, lat, lon, heading or None]
-    for line in text.splitlines():
-        start = line.find("$")
-        if start < 0:
-            continue
-        sentence = line[start:].strip()
-        fields = sentence[1:].partition("*")[0].split(",")
-        kind = fields[0][-3:].upper()
-        if kind not in ("RMC", "GGA"):
-            continue
-        if not _checksum_ok(sentence):
-            skipped["bad checksum"] += 1
-            continue
-        try:
-            if kind == "RMC":
-                if fields[2].upper() != "A":
-                    skipped["no fix"] += 1
-                    continue
-                tod = _seconds_of_day(fields[1])
-                d = fields[9]
-                yy = int(d[4:6])
-                day = date(2000 + yy if yy < 80 else 1900 + yy, int(d[2:4]), int(d[0:2]))
-                lat, lon = _nmea_degrees(fields[3], fields[4]), _nmea_degrees(fields[5], fields[6])
-                speed = float(fields[7]) * KNOT_KMH if fields[7] else None
-                course = float(fields[8]) if fields[8] else None
-                if speed is not None and speed < MIN_SPEED_KMH:
-                    course = None
-                entries.append([tod, day, lat, lon, course])
-            else:
-                if not fields[6] or int(fields[6]) == 0:
-                    skipped["no fix"] += 1
-                    continue
-                tod = _seconds_of_day(fields[1])
-                lat, lon = _nmea_degrees(fields[2], fields[3]), _nmea_degrees(fields[4], fields[5])
-                entries.append([tod, None, lat, lon, None])
-        except (IndexError, ValueError):
-            skipped["unreadable sentence"] += 1
-    if not entries:
-        raise InputError(
-            "no NMEA RMC or GGA sentence with a fix"
-            + "".join(f"; {n} {why}" for why, n in skipped.items() if n),
-            path,
-        )
-    days = [e[1] for e in entries]
-    absolute = any(d is not None for d in days)
-    last = next((d for d in days if d is not None), None)
-    points, offset, previous = [], 0.0, None
-    for tod, day, lat, lon, course in entries:
-        if absolute:
-            last = day or last
-            # a GGA just after midnight, before the next RMC, is on the next day
-            if day is None and previous is not None and tod < previous - 43200:
-                offset = 86400.0
-            elif day is not None:
-                offset = 0.0
-            midnight = datetime(last.year, last.month, last.day, tzinfo=timezone.utc)
-            t = midnight.timestamp() + tod + offset
-        else:
-            if previous is not None and tod < previous - 43200:
-                offset += 86400.0
-            t = tod + offset
-        previous = tod
-        points.append((t, lat, lon, course))
-    return _finish(points, path, "utc" if absolute else "day", skipped)
+    return finish_track(points, path, "utc", skipped)
 
 
 def read_csv_track(text: str, path: Path) -> GpsTrack:
@@ -402,7 +302,7 @@ def read_csv_track(text: str, path: Path) -> GpsTrack:
         raise InputError("CSV track holds no readable row of time, lat, lon", path)
     numeric = all(_is_number(s) for s in texts)
     absolute = not numeric or min(p[0] for p in points) >= EPOCH_FROM
-    return _finish(points, path, "utc" if absolute else "video", skipped)
+    return finish_track(points, path, "utc" if absolute else "video", skipped)
 
 
 def _is_number(text: str) -> bool:
