@@ -39,21 +39,11 @@ METRIC_ROWS = (  # (key, row name, kind) of the end-to-end table, after the pape
 
 OPTIONAL_KEYS = ("label_accuracy",)  # rows shown only when the metrics have them
 
-CSS = """
-body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:24px auto;
-max-width:1000px;color:#222;line-height:1.4;padding:0 16px}
-h1{font-size:26px;margin-bottom:4px}h2{margin-top:36px;border-bottom:1px solid #ddd;
-padding-bottom:4px;font-size:20px}h3{font-size:16px;margin-bottom:6px}
-table{border-collapse:collapse;margin:8px 0 16px}th,td{padding:4px 12px;text-align:right;
-border-bottom:1px solid #e4e4e4}th:first-child,td:first-child{text-align:left}
-thead th{border-bottom:2px solid #888}.note{color:#8a5a00;background:#fff6e0;padding:6px 10px;
-border-left:3px solid #e0a000;margin:8px 0}.problem{color:#9a1010}.meta{color:#666;font-size:13px}
-figure{margin:12px 0 24px}figcaption{color:#555;font-size:13px;margin-top:4px}
-img{max-width:100%;height:auto;border:1px solid #ccc}.key{display:inline-block;width:12px;
-height:12px;margin:0 4px 0 12px;vertical-align:-1px;border-radius:6px}.ring{background:none;
-border:2px solid}.box{border-radius:0;background:none;border:2px solid}
-details{margin:8px 0}summary{cursor:pointer;color:#335}
-"""
+def _css() -> str:
+    """The page's style sheet (package data: report/style.css), inlined into the page."""
+    from importlib.resources import files
+
+    return files("signhunter.report").joinpath("style.css").read_text(encoding="utf-8")
 
 
 def build_report(run: RunData, config: ReportConfig | None = None) -> str:
@@ -65,7 +55,7 @@ def build_report(run: RunData, config: ReportConfig | None = None) -> str:
         '<html lang="en"><head><meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width,initial-scale=1">',
         f"<title>{escape(config.title)}: {escape(run.run_dir.name)}</title>",
-        f"<style>{CSS}</style></head><body>",
+        f"<style>{_css()}</style></head><body>",
         f"<h1>{escape(config.title)}</h1>",
         f'<p class="meta">run folder <code>{escape(str(run.run_dir))}</code> · '
         f"signhunter {escape(__version__)}</p>",
