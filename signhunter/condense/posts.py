@@ -61,7 +61,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
             i = parent[i]
         return i
 
-    above = np.zeros((n, n), dtype=np.int64)  # above[i, j] > 0: i over j
+    above: dict[tuple[int, int], int] = {}  # (i, j) -> > 0: i over j (stacked pairs only)
     lat = signs["lat"].to_numpy(np.float64)
     lon = signs["lon"].to_numpy(np.float64)
     for idx in signs.groupby(signs["segment"].astype(str), sort=False).indices.values():
@@ -87,7 +87,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
         post_id[group] = number
         if len(group) == 1:
             continue
-        wins = {i: int((above[i, group] > 0).sum()) for i in group}
+        wins = {i: sum(above.get((i, j), 0) > 0 for j in group) for i in group}
         centre = {i: _mean_centre(boxes.get(int(ids[i]))) for i in group}
         order = sorted(group, key=lambda i: (-wins[i], centre[i], int(ids[i])))
         for k, i in enumerate(order):

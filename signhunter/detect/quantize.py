@@ -27,12 +27,19 @@ def calibration_frames(sources, n_frames: int, workdir: Path) -> list[Path]:
     """Up to ``n_frames`` JPEG/PNG paths from ``sources`` (folders, searched recursively, in
     name order, spread evenly); without sources, a small synthetic world made in ``workdir``
     (town, rural and highway, 1920x1080)."""
+    from signhunter.errors import InputError
+
     paths: list[Path] = []
     for src in sources or ():
         src = Path(src)
+        if not src.exists():
+            raise InputError("--calibration: no such file or folder", src)
         found = [src] if src.is_file() else sorted(src.rglob("*"))
-        paths += [p for p in found if p.suffix.lower() in (".jpg", ".jpeg", ".png", ".ppm")]
-    if not paths:
+        images = [p for p in found if p.suffix.lower() in (".jpg", ".jpeg", ".png", ".ppm")]
+        if not images:
+            raise InputError("--calibration: no JPEG or PNG image here", src)
+        paths += images
+    if not sources:
         from signhunter.synth.config import SynthConfig
         from signhunter.synth.generate import generate
 

@@ -234,6 +234,16 @@ def _row(i: int, raw: dict, table: Path, root: Path, problems: list[Problem]) ->
     }
 
 
+def _raw_time(raw) -> float | None:
+    """A row's ``time`` in seconds, None where it is blank or cannot be read."""
+    if "time" not in raw or _blank(raw.get("time")):
+        return None
+    try:
+        return parse_time(raw["time"])
+    except (TypeError, ValueError):
+        return None
+
+
 def read_frames_table_segment(path: str | Path, name: str, verify_images: bool = False):
     """``(frames, annotations, problems)`` of a frames table (the file, or a folder holding
     ``frames.parquet`` / ``frames.csv``); ``annotations`` is empty. Raises InputError for a
@@ -245,10 +255,11 @@ def read_frames_table_segment(path: str | Path, name: str, verify_images: bool =
     root = table.parent
     raws, meta = _load(table)
     problems: list[Problem] = []
+    times = [_raw_time(raw) for _, raw in raws]
+    if raws and all(t is not None for t in times):  # every row timed: frames in time order,
+        order = sorted(range(len(raws)), key=lambda i: (times[i], i))  # a skipped row's too
+        raws = [raws[i] for i in order]
     checked = [_row(n, raw, table, root, problems) for n, raw in raws]
-    if raws and all(r is not None and r["_time"] is not None for r in checked):
-        order = sorted(range(len(checked)), key=lambda i: (checked[i]["_time"], i))
-        checked = [checked[i] for i in order]
     rows = []
     for frame, r in enumerate(checked):
         if r is None:

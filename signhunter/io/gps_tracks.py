@@ -7,8 +7,8 @@
 - **NMEA 0183**: ``$..RMC`` (time, date, status, position, course over ground) and ``$..GGA``
   (time, fix quality, position) of any talker (GP, GN, GL, ...). A sentence whose checksum is
   missing or wrong is skipped and counted; so is one without a fix (RMC status V, GGA quality
-  0). A GGA takes its date from the nearest RMC; with no RMC at all the times are seconds of
-  the day (not absolute). RMC's course is the heading when the speed is at least 1 km/h.
+  0). A GGA takes its date from the last RMC before it; with no RMC at all the times are
+  seconds of the day (not absolute). RMC's course is the heading when the speed is at least 1 km/h.
 - **CSV**: ``time, lat, lon[, heading]`` (names in any case); ``time`` ISO-8601 (absolute) or
   seconds: Unix seconds from 946684800 (2000-01-01) on, below that seconds on the video's own
   clock (0 = the video's first frame).

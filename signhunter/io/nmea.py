@@ -3,8 +3,9 @@
 this reader for a ``.nmea`` file or a text that starts with ``$``).
 
 A sentence whose checksum is missing or wrong is skipped and counted; so is one without a fix
-(RMC status V, GGA quality 0) and one that cannot be read. A GGA takes its date from the nearest
-RMC; with no RMC at all the times are seconds of the day (not absolute). RMC's course over
+(RMC status V, GGA quality 0) and one that cannot be read. A GGA takes its date from the last
+RMC before it (GGAs before the first RMC take that one's); with no RMC at all the times are
+seconds of the day (not absolute). RMC's course over
 ground is the heading when the speed is at least :data:`MIN_SPEED_KMH`.
 """
 

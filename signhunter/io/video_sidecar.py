@@ -75,7 +75,11 @@ def _clear(folder: Path) -> None:
 
             raise output_error(err, folder) from None
         return
-    ours = (folder / SIGNATURE_NAME).is_file() or (folder / TABLE_NAME).is_file()
+    ours = (
+        (folder / SIGNATURE_NAME).is_file()
+        or (folder / TABLE_NAME).is_file()
+        or _only_sampled_images(folder)  # an interrupted sampling: its images, nothing else
+    )
     if not ours and any(folder.iterdir()):
         raise OutputError(
             "holds other files and no frames written by signhunter frames: give a new or "
@@ -89,6 +93,18 @@ def _clear(folder: Path) -> None:
         for p in images.iterdir():
             if p.is_file() and _IMAGE_NAME.fullmatch(p.name):
                 p.unlink()
+
+
+def _only_sampled_images(folder: Path) -> bool:
+    """Whether ``folder`` holds nothing but ``images/`` of sampled frames (and the temporary
+    files of an atomic write cut short): what an interrupted sampling leaves."""
+    entries = list(folder.iterdir())
+    if [p.name for p in entries] != [IMAGES_DIR] or not entries[0].is_dir():
+        return False
+    return all(
+        p.is_file() and (_IMAGE_NAME.fullmatch(p.name) or p.name.startswith("."))
+        for p in entries[0].iterdir()
+    )
 
 
 def sample_to_folder(

@@ -39,6 +39,7 @@ METRIC_ROWS = (  # (key, row name, kind) of the end-to-end table, after the pape
 
 OPTIONAL_KEYS = ("label_accuracy",)  # rows shown only when the metrics have them
 
+
 def _css() -> str:
     """The page's style sheet (package data: report/style.css), inlined into the page."""
     from importlib.resources import files

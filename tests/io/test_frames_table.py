@@ -51,6 +51,25 @@ def test_good_rows_become_frames_ordered_by_time(tmp_path):
     assert (frames["heading_source"] == "table").all() and (frames["segment"] == "drive").all()
 
 
+def test_a_skipped_row_keeps_the_time_order_and_its_gap(tmp_path):
+    """Rows c (t 2), a (t 0), a missing image (t 3), b (t 1): frames a, b, c as 0, 1, 2; the
+    missing one was frame 3 and is a counted problem, not a reason to drop the order."""
+    _images(tmp_path, ["a.jpg", "b.jpg", "c.jpg"])
+    table = _csv(
+        tmp_path / "t.csv",
+        [
+            ("img/c.jpg", 44.0002, -73.0, 0, 2),
+            ("img/a.jpg", 44.0, -73.0, 0, 0),
+            ("img/missing.jpg", 44.0003, -73.0, 0, 3),
+            ("img/b.jpg", 44.0001, -73.0, 0, 1),
+        ],
+    )
+    frames, _, problems = read_frames_table_segment(table, "t")
+    assert list(frames["image"]) == ["img/a.jpg", "img/b.jpg", "img/c.jpg"]
+    assert list(frames["frame"]) == [0, 1, 2]
+    assert [p.kind for p in problems] == ["missing-image"]
+
+
 def test_without_time_the_table_order_is_kept(tmp_path):
     _images(tmp_path, ["b.jpg", "a.jpg"])
     table = _csv(

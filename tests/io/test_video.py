@@ -220,3 +220,23 @@ def test_a_synthetic_segment_as_video_and_gpx_samples_back_to_its_poses(tmp_path
             else headings_from_track(poses["camera_lat"], poses["camera_lon"])
         )
         assert float(abs(angle_diff_deg(rows["heading"], expected)).max()) < 1.0
+
+
+def test_an_interrupted_sampling_is_sampled_again_into_its_own_folder(drive, tmp_path):
+    """Killed after some images (no signature, no table yet): the same command samples the
+    folder again instead of refusing it; a folder with anything else is still refused."""
+    video, track = drive
+    folder = tmp_path / "drive.frames"
+    (folder / "images").mkdir(parents=True)
+    (folder / "images" / "000000.jpg").write_bytes(b"half a frame")
+    (folder / "images" / ".000010.jpg.abc.tmp").write_bytes(b"")  # an atomic write cut short
+    result = sample_to_folder(video, track, folder, Sampling())
+    assert result.written == 4 and (folder / "frames.parquet").is_file()
+    assert sorted(p.name for p in (folder / "images").iterdir() if p.suffix == ".jpg") == [
+        f"{k:06d}.jpg" for k in (0, 10, 20, 30)
+    ]
+    other = tmp_path / "other.frames"
+    (other / "images").mkdir(parents=True)
+    (other / "images" / "holiday.jpg").write_bytes(b"a photo")
+    with pytest.raises(OutputError, match="holds other files"):
+        sample_to_folder(video, track, other, Sampling())
