@@ -176,6 +176,14 @@ def load_runtime(
     return cls(path, threads)
 
 
+def export_id(dense) -> str:
+    """The sha256 of the exported file a runtime runs ("" for torch and for no runtime): which
+    export made the detections (an int8 export of another calibration is another network), so
+    the parts of one are never resumed with another's, and the table's metadata names it."""
+    path = getattr(dense, "path", None)
+    return ex.sha256_of(Path(path)) if path is not None else ""
+
+
 def detector_of(model):
     """The GPSRetinaNet of a SignDetector (its ``detector``), or ``model`` itself."""
     return getattr(model, "detector", model)

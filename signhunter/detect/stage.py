@@ -264,9 +264,11 @@ def detect(
 
     from signhunter.detect.camera import CameraSet, resolve_cameras
     from signhunter.detect.camera_offsets import camera_offsets
-    from signhunter.detect.runtime import run_model
+    from signhunter.detect.runtime import export_id, run_model
     from signhunter.detect.sign_detector import as_sign_detector
 
+    export = export_id(dense)  # the exported network a runtime runs, in the run key
+    key_id = model_id + (f" export {export}" if export else "")
     config = config.validate()
     model = as_sign_detector(model)
     two_stage = model.two_stage
@@ -302,7 +304,7 @@ def detect(
     if work_dir is not None:
         work_dir = Path(work_dir)
         part_files.prepare_work_dir(
-            work_dir, part_files.run_key(frames, model_id, config, classes, cameras)
+            work_dir, part_files.run_key(frames, key_id, config, classes, cameras)
         )
         for c in range(len(chunks)):
             part = part_files.load_part(work_dir, c, [paths[i] for i in chunks[c]])
@@ -397,4 +399,6 @@ def detect(
         cameras=cameras.metadata(),
     )
     meta = detect_metadata(roots, model_path, model_id, config, summary)
+    if export:
+        meta["runtime_export_sha256"] = export
     return StageResult("detect", table, summary, meta)

@@ -108,7 +108,7 @@ class RayEngine:
 
         from signhunter.detect import parts as pf
         from signhunter.detect.config import DetectConfig
-        from signhunter.detect.runtime import load_runtime
+        from signhunter.detect.runtime import export_id, load_runtime
         from signhunter.detect.stage import DetectSummary, finish
         from signhunter.detect.weights import load_model, model_fingerprint
         from signhunter.io.problems import SKIPS_FRAME
@@ -123,9 +123,10 @@ class RayEngine:
                 )
             config = replace(config, device="cuda")
         model, info = load_model(model_dir)  # here for its classes, offsets and a bad folder
+        model_id, export = model_fingerprint(info.path), ""
         if config.runtime != "torch":  # the export made once here (a mismatched one refused)
-            load_runtime(config.runtime, model, info.path, 1, "cpu", on_export=on_export)
-        model_id = model_fingerprint(info.path)
+            dense = load_runtime(config.runtime, model, info.path, 1, "cpu", on_export=on_export)
+            export = export_id(dense)  # in the run key: the parts of one export only
         frames, roots = survey.frames.reset_index(drop=True), survey.roots
         config, cameras = sw.detect_setup(frames, roots, model, config)
         classes, two_stage = model.classes, model.two_stage
@@ -138,7 +139,8 @@ class RayEngine:
         results: dict[int, tuple[pd.DataFrame, list]] = {}
         if work_dir is not None:
             work_dir = Path(work_dir)
-            key = segment_run_key(frames, model_id, config, classes, cameras)
+            key_id = model_id + (f" export {export}" if export else "")
+            key = segment_run_key(frames, key_id, config, classes, cameras)
             pf.prepare_work_dir(work_dir, key)
             for job in jobs:
                 part = pf.load_part(work_dir, job.index, sw.own_paths(paths, job))
@@ -181,6 +183,8 @@ class RayEngine:
         )
         model_path = None if model_dir is None else info.path
         meta = detect_metadata(roots, model_path, model_id, config, summary)
+        if export:
+            meta["runtime_export_sha256"] = export
         return StageResult("detect", table, summary, meta)
 
     def _detect_jobs(self, frames, paths, pending, model_dir, config, cameras, arrived):

@@ -241,3 +241,15 @@ def test_unreadable_export_is_one_line(tmp_path):
     with pytest.raises(ModelError, match="ONNX Runtime cannot read it") as err:
         OnnxDense(tmp_path / "dense.onnx")
     assert "\n" not in str(err.value)
+
+
+def test_export_id_is_the_sha256_of_the_file_a_runtime_runs(onnx_runtime):
+    """What detect puts in its run key and metadata (``runtime_export_sha256``) for a runtime:
+    two exports (another int8 calibration is another network) never share resumed parts."""
+    import hashlib
+
+    from signhunter.detect.runtime import TorchDense, export_id
+
+    dense, _, _ = onnx_runtime
+    assert export_id(dense) == hashlib.sha256(dense.path.read_bytes()).hexdigest()
+    assert export_id(None) == "" and export_id(TorchDense(object())) == ""
