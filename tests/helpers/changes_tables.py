@@ -5,40 +5,13 @@ as written (to ~1e-9 m)."""
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
-
-from signhunter.geo import HAVERSINE_R
-
-LAT0, LON0 = 44.1679, -73.2520
-
-
-def at(east: float, north: float) -> tuple[float, float]:
-    lat = LAT0 + np.degrees(north / HAVERSINE_R)
-    lon = LON0 + np.degrees(east / (HAVERSINE_R * np.cos(np.radians(LAT0))))
-    return float(lat), float(lon)
+from hand_signs import at, build_signs
 
 
 def signs(items, segment: str = "seg_000", **extra) -> pd.DataFrame:
     """``items``: (sign_id, label, east, north); ``extra``: column -> list of per-row values."""
-    rows = []
-    for sign_id, label, east, north in items:
-        lat, lon = at(east, north)
-        rows.append(
-            {
-                "sign_id": sign_id,
-                "segment": segment,
-                "label": label,
-                "lat": lat,
-                "lon": lon,
-                "score": 0.9,
-                "n_detections": 3,
-                "first_frame": 0,
-                "last_frame": 2,
-                "method": "weighted",
-            }
-        )
-    df = pd.DataFrame(rows)
+    df = build_signs([(sign_id, segment, label, e, n) for sign_id, label, e, n in items])
     for name, values in extra.items():
         df[name] = values
     return df
