@@ -21,8 +21,9 @@ from signhunter import tables
 from signhunter.detect.config import DetectConfig
 
 MANIFEST = "manifest.json"
-# the part files' format (2: sign_score, offsets from the range model; 3: file signatures)
-PARTS_VERSION = 3
+# the part files' format (2: sign_score, offsets from the range model; 3: file signatures;
+# 4: the frames' time)
+PARTS_VERSION = 4
 
 
 def run_key(

@@ -139,6 +139,8 @@ def _rows(
             )
             offsets = np.stack([fwd, left], axis=1)
         extra = {}
+        if "time" in frame_rows.columns:  # the frame's time, where the input has one
+            extra["time"] = np.full(n, row["time"], np.float64)
         if two_stage:
             keys = ("det_scores", "class_scores", "sign_scores")
             for col, key in zip(CLASSIFIER_COLUMNS, keys, strict=True):
@@ -200,6 +202,9 @@ def finish(
     # through Arrow: the declared dtypes (object strings, float32 boxes) whatever the parts had
     for c in extras:
         df[c] = df[c].astype(np.float32)
+    if "time" in df.columns and df["time"].notna().any():  # frames with a time (video, tables)
+        extras = [*extras, "time"]
+        df["time"] = df["time"].astype(np.float64)
     return tables.to_pandas(tables.to_arrow(df[tables.DETECTIONS.names + extras], "detections"))
 
 

@@ -264,7 +264,7 @@ def read_frames_table_segment(path: str | Path, name: str, verify_images: bool =
     for frame, r in enumerate(checked):
         if r is None:
             continue
-        r.pop("_time")
+        r["time"] = r.pop("_time")
         rows.append({"segment": name, "frame": frame, "heading_source": HEADING_SOURCE, **r})
     cut = (meta.get("video") or {}).get("cut") if isinstance(meta.get("video"), dict) else None
     if cut:

@@ -15,7 +15,13 @@ import pyarrow as pa
 
 from signhunter.tables import ANNOTATIONS, FRAMES, Column, TableSchema, to_pandas
 
-FRAMES_READ = FRAMES.extend("frames", Column("heading_source", pa.string()))
+# ``time``: the frame's time in seconds where the input has one (a frames table, a video's
+# frames), null otherwise; detect carries it into the detections (condense's first/last seen)
+FRAMES_READ = FRAMES.extend(
+    "frames",
+    Column("heading_source", pa.string()),
+    Column("time", pa.float64(), True, nullable=True),
+)
 ANNOTATIONS_READ = ANNOTATIONS.extend(
     "annotations", Column("side_raw", pa.string()), Column("ignore", pa.bool_())
 )

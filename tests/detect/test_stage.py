@@ -136,3 +136,35 @@ def test_a_repaired_image_is_detected_again_on_resume(tiny_model, tmp_path):
     fresh = detect(survey.frames, survey.roots, tiny_model, one)
     assert again.summary.reused_chunks == 3 and not again.summary.skipped
     pd.testing.assert_frame_equal(again.table, fresh.table)
+
+
+def test_the_frames_time_is_carried_into_the_detections_where_the_input_has_one():
+    """Frames with a ``time`` (a frames table, a video's frames): each detection gets its
+    frame's; frames without one give a table without the column (ARTS tables unchanged)."""
+    import torch
+
+    from signhunter.detect.stage import _rows, finish
+
+    frames = pd.DataFrame(
+        {
+            "segment": ["s", "s"],
+            "image": ["a.jpg", "b.jpg"],
+            "frame": [0, 1],
+            "camera_lat": [44.0, 44.0001],
+            "camera_lon": [-73.0, -73.0],
+            "camera_heading": [0.0, 0.0],
+            "width": [64, 64],
+            "height": [48, 48],
+            "time": [100.0, 101.0],
+        }
+    )
+    out = {
+        "boxes": torch.tensor([[1.0, 2.0, 11.0, 12.0], [20.0, 2.0, 30.0, 12.0]]),
+        "scores": torch.tensor([0.9, 0.8]),
+        "labels": torch.tensor([0, 0]),
+        "offsets": torch.tensor([[10.0, 1.0], [12.0, -1.0]]),
+    }
+    timed = finish(_rows(frames, [out, out], ("sign",), 0.5), "spherical")
+    assert list(timed["time"]) == [100.0, 100.0, 101.0, 101.0]
+    plain = finish(_rows(frames.drop(columns="time"), [out, out], ("sign",), 0.5), "spherical")
+    assert "time" not in plain.columns and len(plain) == 4
