@@ -13,12 +13,17 @@ or farther). The lateral offset of every source follows the range
 along the bearing ray of the box centre under the camera: ``left = -x Z`` with ``x = (u - cx) /
 fx`` after undistortion (:meth:`~signhunter.detect.camera.Camera.normalized`).
 
+:func:`detect_setup` settles a pass's offset source and cameras, :func:`offsets_function` the
+per-frame function the stage's rows call, for the local engine and the ray engine alike.
+
 For the trained camera (:meth:`~signhunter.detect.camera.Camera.is_trained`) nothing changes:
 :func:`camera_offsets` is :func:`signhunter.detect.ranging.apply_offsets`, byte for byte.
 Measured on worlds rendered at 50, 65 and 90 degrees: docs/results.md "Other cameras".
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -74,3 +79,39 @@ def camera_offsets(
     fused = ranging.fused_range(model, labels, fwd_size, fwd_net, rel_sigma_network)
     fwd = np.where(cut, np.maximum(fwd_net, 0.5), fused)
     return fwd, -x * fwd
+
+
+def detect_setup(frames, roots: dict, model, config):
+    """``(config with the offsets' source resolved, CameraSet)``: what
+    :func:`~signhunter.detect.stage.detect` (and the ray engine's driver) settles before its
+    first frame: the run key names the source actually used, and each segment's camera
+    (:mod:`signhunter.detect.camera`)."""
+    from signhunter.detect.camera import CameraSet, resolve_cameras
+    from signhunter.detect.sign_detector import as_sign_detector
+
+    config = config.validate()
+    model = as_sign_detector(model)
+    source = ranging.resolve_source(config.offsets, model.range_model)
+    config = replace(config, offsets=source)
+    cameras = (
+        CameraSet({})
+        if config.boxes_only
+        else resolve_cameras(frames, roots, config.camera_file, config.hfov_deg)
+    )
+    return config, cameras
+
+
+def offsets_function(config, range_model, cameras):
+    """The ``offsets_of`` of :func:`signhunter.detect.stage._rows` (None: the network's, under
+    the trained camera)."""
+    source = config.offsets
+    if source == "network" and cameras.all_trained():
+        return None
+
+    def offsets_of(boxes, labels, width, height, forward, left, segment=None):
+        camera = cameras.for_frame(segment, width, height)
+        return camera_offsets(
+            source, range_model, camera, boxes, labels, width, height, forward, left
+        )
+
+    return offsets_of

@@ -107,3 +107,8 @@ def save_part(work_dir: Path, chunk: int, df: pd.DataFrame, skipped, files=()) -
 def remove_work_dir(work_dir: Path) -> None:
     """Drop a work folder once the merged table is safely written."""
     shutil.rmtree(work_dir, ignore_errors=True)
+
+
+def run_key_id(model_id: str, export: str) -> str:
+    """What the run key holds of the model: its fingerprint and, for a runtime, its export."""
+    return model_id + (f" export {export}" if export else "")

@@ -31,7 +31,7 @@ may carry (``DetectConfig.offsets``, :mod:`signhunter.detect.ranging`).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +39,6 @@ import pandas as pd
 
 from signhunter import tables
 from signhunter.detect import parts as part_files
-from signhunter.detect import ranging
 from signhunter.detect.config import DetectConfig
 from signhunter.errors import InputError, WorkStopped
 from signhunter.io.problems import SKIPS_FRAME
@@ -208,6 +207,11 @@ def finish(
     return tables.to_pandas(tables.to_arrow(df[tables.DETECTIONS.names + extras], "detections"))
 
 
+def reader_skips(problems) -> list[tuple[str, str]]:
+    """``(path, reason)`` of every frame a reader skipped (counted with the decoding skips)."""
+    return [(str(p.path), p.message) for p in problems if p.skips == SKIPS_FRAME]
+
+
 def detect_survey(
     survey,
     model_dir: str | Path | None = None,
@@ -228,7 +232,6 @@ def detect_survey(
     dense = load_runtime(
         config.runtime, model, info.path, config.threads, config.device, on_export=on_export
     )
-    read_skipped = [(str(p.path), p.message) for p in survey.problems if p.skips == SKIPS_FRAME]
     return detect(
         survey.frames,
         survey.roots,
@@ -239,7 +242,7 @@ def detect_survey(
         progress=progress,
         dense=dense,
         model_path=None if model_dir is None else info.path,
-        read_skipped=read_skipped,
+        read_skipped=reader_skips(survey.problems),
     )
 
 
@@ -267,33 +270,16 @@ def detect(
     import torch
     from torch.utils.data import DataLoader
 
-    from signhunter.detect.camera import CameraSet, resolve_cameras
-    from signhunter.detect.camera_offsets import camera_offsets
+    from signhunter.detect import camera_offsets
     from signhunter.detect.runtime import export_id, run_model
     from signhunter.detect.sign_detector import as_sign_detector
 
     export = export_id(dense)  # the exported network a runtime runs, in the run key
-    key_id = model_id + (f" export {export}" if export else "")
-    config = config.validate()
+    key_id = part_files.run_key_id(model_id, export)
     model = as_sign_detector(model)
     two_stage = model.two_stage
-    range_model = model.range_model
-    source = ranging.resolve_source(config.offsets, range_model)
-    config = replace(config, offsets=source)  # the run key names the source actually used
-    # each segment's camera (signhunter.detect.camera); the trained one changes nothing
-    cameras = (
-        CameraSet({})
-        if config.boxes_only
-        else resolve_cameras(frames, roots, config.camera_file, config.hfov_deg)
-    )
-    offsets_of = None
-    if source != "network" or not cameras.all_trained():
-
-        def offsets_of(boxes, labels, width, height, forward, left, segment=None):
-            camera = cameras.for_frame(segment, width, height)
-            return camera_offsets(
-                source, range_model, camera, boxes, labels, width, height, forward, left
-            )
+    config, cameras = camera_offsets.detect_setup(frames, roots, model, config)
+    offsets_of = camera_offsets.offsets_function(config, model.range_model, cameras)
 
     # the label strings come from the classifier of a two-stage model (also in the run key)
     classes = model.classes
@@ -398,7 +384,7 @@ def detect(
         detections=len(table),
         skipped=list(read_skipped) + skipped,
         reused_chunks=reused,
-        offsets="none" if config.boxes_only else source,
+        offsets="none" if config.boxes_only else config.offsets,
         runtime=getattr(dense, "name", "torch"),
         camera="" if config.boxes_only else cameras.describe(),
         cameras=cameras.metadata(),

@@ -40,6 +40,7 @@ class DetectActor:
     def __init__(self, model_dir, config, cameras, device: str, threads: int):
         import torch
 
+        from signhunter.detect.camera_offsets import offsets_function
         from signhunter.detect.runtime import load_runtime
         from signhunter.detect.weights import load_model
 
@@ -48,7 +49,7 @@ class DetectActor:
         self.dense = load_runtime(config.runtime, model, info.path, threads, device)
         model.detector.score_thresh = config.score_threshold  # as detect() sets it
         self.model, self.config, self.device = model, config, device
-        self.offsets_of = sw.offsets_function(config, model.range_model, cameras)
+        self.offsets_of = offsets_function(config, model.range_model, cameras)
 
     def __call__(self, rows: pd.DataFrame) -> pd.DataFrame:
         answers = []
@@ -107,11 +108,11 @@ class RayEngine:
         from dataclasses import replace
 
         from signhunter.detect import parts as pf
+        from signhunter.detect.camera_offsets import detect_setup
         from signhunter.detect.config import DetectConfig
         from signhunter.detect.runtime import export_id, load_runtime
-        from signhunter.detect.stage import DetectSummary, finish
+        from signhunter.detect.stage import DetectSummary, finish, reader_skips
         from signhunter.detect.weights import load_model, model_fingerprint
-        from signhunter.io.problems import SKIPS_FRAME
         from signhunter.metadata import detect_metadata
 
         config = config or DetectConfig()
@@ -128,7 +129,7 @@ class RayEngine:
             dense = load_runtime(config.runtime, model, info.path, 1, "cpu", on_export=on_export)
             export = export_id(dense)  # in the run key: the parts of one export only
         frames, roots = survey.frames.reset_index(drop=True), survey.roots
-        config, cameras = sw.detect_setup(frames, roots, model, config)
+        config, cameras = detect_setup(frames, roots, model, config)
         classes, two_stage = model.classes, model.two_stage
         del model
         paths = [
@@ -139,8 +140,7 @@ class RayEngine:
         results: dict[int, tuple[pd.DataFrame, list]] = {}
         if work_dir is not None:
             work_dir = Path(work_dir)
-            key_id = model_id + (f" export {export}" if export else "")
-            key = segment_run_key(frames, key_id, config, classes, cameras)
+            key = segment_run_key(frames, pf.run_key_id(model_id, export), config, classes, cameras)
             pf.prepare_work_dir(work_dir, key)
             for job in jobs:
                 part = pf.load_part(work_dir, job.index, sw.own_paths(paths, job))
@@ -170,7 +170,7 @@ class RayEngine:
         parts = pd.concat(ordered, ignore_index=True) if ordered else pd.DataFrame()
         skipped = [s for j in jobs for s in results[j.index][1]]
         table = finish(parts, config.transform, two_stage, config.boxes_only)
-        read_skipped = [(str(p.path), p.message) for p in survey.problems if p.skips == SKIPS_FRAME]
+        read_skipped = reader_skips(survey.problems)
         summary = DetectSummary(
             frames=n,
             detections=len(table),

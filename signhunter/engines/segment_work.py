@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import io
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -96,42 +96,6 @@ def job_rows(frames: pd.DataFrame, paths: list[str], job: Job) -> pd.DataFrame:
     out["own"] = (out["row"] >= job.start) & (out["row"] < job.stop)
     out["job"] = job.index
     return out
-
-
-def detect_setup(frames: pd.DataFrame, roots: dict, model, config):
-    """``(config with the offsets' source resolved, CameraSet)``: what
-    :func:`~signhunter.detect.stage.detect` settles before its first frame."""
-    from signhunter.detect import ranging
-    from signhunter.detect.camera import CameraSet, resolve_cameras
-    from signhunter.detect.sign_detector import as_sign_detector
-
-    config = config.validate()
-    model = as_sign_detector(model)
-    source = ranging.resolve_source(config.offsets, model.range_model)
-    config = replace(config, offsets=source)
-    cameras = (
-        CameraSet({})
-        if config.boxes_only
-        else resolve_cameras(frames, roots, config.camera_file, config.hfov_deg)
-    )
-    return config, cameras
-
-
-def offsets_function(config, range_model, cameras):
-    """The ``offsets_of`` of :func:`~signhunter.detect.stage._rows` (None: the network's)."""
-    from signhunter.detect.camera_offsets import camera_offsets
-
-    source = config.offsets
-    if source == "network" and cameras.all_trained():
-        return None
-
-    def offsets_of(boxes, labels, width, height, forward, left, segment=None):
-        camera = cameras.for_frame(segment, width, height)
-        return camera_offsets(
-            source, range_model, camera, boxes, labels, width, height, forward, left
-        )
-
-    return offsets_of
 
 
 def run_job(model, dense, rows: pd.DataFrame, config, offsets_of, device: str = "cpu"):

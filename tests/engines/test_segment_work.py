@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from signhunter.detect.builders import build_model
+from signhunter.detect.camera_offsets import detect_setup, offsets_function
 from signhunter.detect.config import DetectConfig
 from signhunter.engines import EngineConfig, engine_by_name
 from signhunter.engines import segment_work as sw
@@ -48,13 +49,13 @@ def test_jobs_run_here_give_the_local_table(setup):
     survey, model = setup
     model = as_sign_detector(model)
     local = detect(survey.frames, survey.roots, model, CFG).table
-    config, cameras = sw.detect_setup(survey.frames, survey.roots, model, CFG)
+    config, cameras = detect_setup(survey.frames, survey.roots, model, CFG)
     frames = survey.frames.reset_index(drop=True)
     paths = [str(survey.roots[s] / im) for s, im in zip(frames.segment, frames.image, strict=True)]
     saved, model.detector.score_thresh = model.detector.score_thresh, config.score_threshold
     parts = []
     for job in sw.plan_jobs(frames, config):
-        offsets_of = sw.offsets_function(config, model.range_model, cameras)
+        offsets_of = offsets_function(config, model.range_model, cameras)
         part, skipped = sw.run_job(model, None, sw.job_rows(frames, paths, job), config, offsets_of)
         assert not skipped
         parts.append(sw.from_bytes(sw.to_bytes(part)))  # as an actor sends it
