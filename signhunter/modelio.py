@@ -175,8 +175,6 @@ def load_weights(module, path: str | Path, what: str = "weights"):
 
     path = Path(path)
     if not path.is_file():
-        if path.suffix in _PICKLES:
-            raise ModelError(pickle_message(), path)
         raise ModelError(f"missing {path.name}", path.parent)
     try:
         state = load_file(str(path), device="cpu")
