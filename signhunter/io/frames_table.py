@@ -155,8 +155,11 @@ def parse_time(value) -> float:
     return when.timestamp()
 
 
-def _row(i: int, raw: dict, table: Path, root: Path, problems: list[Problem]) -> dict | None:
-    """One checked row (``image``, pose, ``time``), or None with the problem that drops it."""
+def _row(
+    i: int, raw: dict, time: float | None, table: Path, root: Path, problems: list[Problem]
+) -> dict | None:
+    """One checked row (``image``, pose, ``time``: the row's, read by :func:`_raw_time`), or
+    None with the problem that drops it."""
     where = f"row {i}"
     for key in REQUIRED:
         if _blank(raw.get(key)):
@@ -209,20 +212,16 @@ def _row(i: int, raw: dict, table: Path, root: Path, problems: list[Problem]) ->
             )
         )
         return None
-    time = None
-    if not _blank(raw.get("time")):
-        try:
-            time = parse_time(raw["time"])
-        except (TypeError, ValueError, OverflowError):
-            problems.append(
-                Problem(
-                    str(table),
-                    f"{where}: time {raw['time']!r} is neither ISO-8601 nor seconds; "
-                    "the table's order is used",
-                    "bad-row",
-                    SKIPS_NOTHING,
-                )
+    if time is None and not _blank(raw.get("time")):
+        problems.append(
+            Problem(
+                str(table),
+                f"{where}: time {raw['time']!r} is neither ISO-8601 nor seconds; "
+                "the table's order is used",
+                "bad-row",
+                SKIPS_NOTHING,
             )
+        )
     return {
         "image": image,
         "camera_lat": lat,
@@ -240,7 +239,7 @@ def _raw_time(raw) -> float | None:
         return None
     try:
         return parse_time(raw["time"])
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         return None
 
 
@@ -256,10 +255,10 @@ def read_frames_table_segment(path: str | Path, name: str, verify_images: bool =
     raws, meta = _load(table)
     problems: list[Problem] = []
     times = [_raw_time(raw) for _, raw in raws]
+    order = range(len(raws))
     if raws and all(t is not None for t in times):  # every row timed: frames in time order,
-        order = sorted(range(len(raws)), key=lambda i: (times[i], i))  # a skipped row's too
-        raws = [raws[i] for i in order]
-    checked = [_row(n, raw, table, root, problems) for n, raw in raws]
+        order = sorted(order, key=lambda i: (times[i], i))  # a skipped row's too
+    checked = [_row(*raws[i], times[i], table, root, problems) for i in order]
     rows = []
     for frame, r in enumerate(checked):
         if r is None:
