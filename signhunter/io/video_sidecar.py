@@ -31,7 +31,10 @@ def default_folder(video: Path) -> Path:
 
 
 def resolve_track(video: Path, track: Path | None) -> Path:
-    """The track given, else the one of the same stem beside the video; InputError if none."""
+    """The track given, else the one of the same stem beside the video; InputError if none
+    (or if the video itself is not there)."""
+    if not Path(video).is_file():
+        raise InputError("no such video file", video)
     if track is not None:
         if not Path(track).is_file():
             raise InputError("--track: no such GPS track file", track)

@@ -121,6 +121,8 @@ def test_bad_options_are_refused(drive, tmp_path):
     assert result.exit_code == 1 and "no such GPS track file" in result.output
     result = _invoke("inspect", tmp_path / "drive.gpx", "--track", track)
     assert result.exit_code == 2 and "--track given, but no video" in result.output
+    result = _invoke("frames", tmp_path / "missing.mp4", "--track", track)
+    assert result.exit_code == 1 and "missing.mp4: no such video file" in result.output
 
 
 def test_inspect_a_video_samples_it_once_then_reuses_it(drive):
