@@ -49,6 +49,9 @@ def track_metadata(upstream: dict | None, config) -> dict:
             "method": config.method,
             "cutoff": config.cutoff,
             "max_gap": config.max_gap,
+            "assemblies": config.assemblies,
+            "stitch_radius_m": config.stitch_radius_m,
+            "stitch_gap": config.stitch_gap,
             "model": config.model_dir,
         },
     )

@@ -40,6 +40,19 @@ def register(app: typer.Typer) -> None:
             "--max-gap",
             help="Frames a track may be missed and still continue (0: the paper's tracker).",
         ),
+        assemblies: bool = typer.Option(
+            _D.assemblies,
+            "--assemblies/--no-assemblies",
+            help="Keep the signs of one post in the order they stood in earlier frames.",
+        ),
+        stitch_radius: float = typer.Option(
+            _D.stitch_radius_m,
+            "--stitch-radius",
+            help="Join a sign's track pieces whose positions lie this close, in metres (0: off).",
+        ),
+        stitch_gap: int = typer.Option(
+            _D.stitch_gap, "--stitch-gap", help="Most frames between two pieces that are joined."
+        ),
     ):
         """Join detections of the same sign across frames (similarity network + Hungarian)."""
         from signhunter.tables import read_table, resolve_output
@@ -51,6 +64,9 @@ def register(app: typer.Typer) -> None:
             method=method,
             cutoff=cutoff,
             max_gap=max_gap,
+            assemblies=assemblies,
+            stitch_radius_m=stitch_radius,
+            stitch_gap=stitch_gap,
             model_dir=None if model is None else str(model),
         )
         df = read_table(detections, "detections")
@@ -69,7 +85,8 @@ def register(app: typer.Typer) -> None:
         console.print(
             f"{summary.detections} detections -> {summary.tracks} tracks "
             f"({summary.segments} segments, {summary.frames} frames, method {summary.method}, "
-            f"{summary.detections_per_second:.0f} detections/s) -> {where}"
+            f"{summary.detections_per_second:.0f} detections/s, {summary.stitched} "
+            f"piece{'' if summary.stitched == 1 else 's'} joined) -> {where}"
         )
         if summary.single_frame_segments:
             console.print(f"{summary.single_frame_segments} segment(s) with a single frame")

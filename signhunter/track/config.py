@@ -23,6 +23,11 @@ class TrackConfig:
     into two tracks). ``gap_penalty``: added to the cost once per missed frame, so a track seen
     in the previous frame wins a tie against one that has been waiting.
     ``model_dir``: the similarity network (None: the shipped default).
+    ``assemblies``: keep the signs of one post in the order they stood in earlier frames
+    (:mod:`signhunter.track.assembly`; beyond the paper, its future work).
+    ``stitch_radius_m``, ``stitch_gap``: a track's pieces within this distance and at most this
+    many frames apart are joined after the segment is tracked (:mod:`signhunter.track.stitch`;
+    0 m turns it off).
     """
 
     method: str = "learned"
@@ -30,6 +35,9 @@ class TrackConfig:
     max_gap: int = 2
     gap_penalty: float = 0.05
     model_dir: str | None = None
+    assemblies: bool = True
+    stitch_radius_m: float = 8.0
+    stitch_gap: int = 10
     geometric_scale_m: float = 25.0  # geometric baseline: distance that costs 1 on its own
     image_width: int = 1920  # box normalisation when the table has no width/height columns
     image_height: int = 1080
@@ -42,6 +50,10 @@ class TrackConfig:
             raise ConfigError(f"max_gap must be >= 0, got {self.max_gap}")
         if self.gap_penalty < 0:
             raise ConfigError(f"gap_penalty must be >= 0, got {self.gap_penalty}")
+        if not self.stitch_radius_m >= 0:
+            raise ConfigError(f"stitch_radius_m must be >= 0, got {self.stitch_radius_m}")
+        if self.stitch_gap < 0:
+            raise ConfigError(f"stitch_gap must be >= 0, got {self.stitch_gap}")
         if self.geometric_scale_m <= 0:
             raise ConfigError(f"geometric_scale_m must be > 0, got {self.geometric_scale_m}")
 

@@ -11,6 +11,11 @@ detections, the network having been trained on pairs up to ``max_gap + 1`` frame
 never joined: they split. Unpaired detections start new tracks. With ``max_gap = 0`` this is
 exactly the paper's consecutive-frame tracker.
 
+Beyond the paper, two steps resolve what a pairwise cost cannot (docs/tracker.md): after each
+frame's pairing the members of one assembly are re-dealt so that the plates of a post keep the
+order they stood in (:mod:`signhunter.track.assembly`), and after a segment's frames its pieces
+of one sign are stitched (:mod:`signhunter.track.stitch`).
+
 ``load_image(segment, image) -> array`` is the only I/O, passed in; an image that cannot be
 read (InputError) is a counted skip: the learned tracker then sees zero crops for that frame's
 detections (it was trained with a share of zero crops, so it decides on geometry, class and
@@ -32,9 +37,11 @@ from signhunter.errors import ConfigError, InputError, SchemaError
 from signhunter.metadata import track_metadata
 from signhunter.stages import Progress, StageResult
 from signhunter.tables import DETECTIONS, empty_frame, require_positions, to_arrow, to_pandas
+from signhunter.track.assembly import LayoutMemory, frame_assemblies, repair
 from signhunter.track.config import TrackConfig
 from signhunter.track.features import det_arrays
 from signhunter.track.images import image_loader, with_image_sizes
+from signhunter.track.stitch import stitch_pieces
 from signhunter.track.trackers import SegmentContext, Tracker, get_tracker
 
 
@@ -46,6 +53,7 @@ class TrackSummary:
     segments: int = 0
     frames: int = 0
     single_frame_segments: int = 0
+    stitched: int = 0
     skipped_images: list = field(default_factory=list)
     seconds: float = 0.0
 
@@ -61,6 +69,7 @@ class TrackSummary:
             "segments": self.segments,
             "frames": self.frames,
             "single_frame_segments": self.single_frame_segments,
+            "stitched": self.stitched,
             "skipped_images": len(self.skipped_images),
             "seconds": round(self.seconds, 3),
         }
@@ -162,69 +171,102 @@ def _assign(detections, config, load_image, progress, tracker, source):
         return out, summary
     df = df.sort_values(["segment", "frame", "detection_id"], kind="stable").reset_index(drop=True)
     track_ids = np.full(len(df), -1, np.int64)
-    next_id = 0
-    seg_groups = list(df.groupby("segment", sort=True).indices.items())
-    done = 0
-    for segment, seg_rows in seg_groups:
-        seg = df.iloc[seg_rows]
-        frames = seg["frame"].to_numpy(np.int64)
-        uniq = np.unique(frames)
-        key = np.searchsorted(uniq, frames)
-        dets = det_arrays(seg, tracker.classes, config.image_width, config.image_height, key)
-        frame_rows = {int(k): np.flatnonzero(key == k) for k in range(len(uniq))}
-        images = seg["image"].to_numpy(object)
+    done, offset = 0, 0
+    for segment, seg_rows in df.groupby("segment", sort=True).indices.items():
 
-        def load_frame(k, _rows=frame_rows, _images=images, _segment=segment):
-            if load_image is None:
-                return None
-            name = str(_images[_rows[k][0]])
-            try:
-                return load_image(str(_segment), name)
-            except InputError as err:
-                summary.skipped_images.append(str(err))
-                return None
-
-        ctx = SegmentContext(dets, frame_rows, load_frame if tracker.needs_images else None)
-        summary.segments += 1
-        summary.frames += len(uniq)
-        summary.single_frame_segments += int(len(uniq) == 1)
-        # live tracks: parallel lists of track id, tail row, tail frame number
-        live_id: list[int] = []
-        live_tail: list[int] = []
-        live_frame: list[int] = []
-        local = np.full(len(seg), -1, np.int64)
-        for k, f in enumerate(uniq):
-            cur = frame_rows[k]
-            keep = [i for i, lf in enumerate(live_frame) if f - lf <= config.max_gap + 1]
-            live_id = [live_id[i] for i in keep]
-            live_tail = [live_tail[i] for i in keep]
-            live_frame = [live_frame[i] for i in keep]
-            rows, cols = np.zeros(0, np.int64), np.zeros(0, np.int64)
-            if live_tail:
-                cost = np.asarray(tracker.cost(np.asarray(live_tail), cur, ctx), np.float64)
-                missed = f - np.asarray(live_frame) - 1
-                cost = cost + config.gap_penalty * missed[:, None]
-                rows, cols = assign(cost, config.cutoff)
-            matched = set()
-            for r, c in zip(rows, cols, strict=True):
-                local[cur[c]] = live_id[r]
-                live_tail[r] = int(cur[c])
-                live_frame[r] = int(f)
-                matched.add(int(c))
-            for c in range(len(cur)):
-                if c not in matched:
-                    local[cur[c]] = next_id
-                    live_id.append(next_id)
-                    live_tail.append(int(cur[c]))
-                    live_frame.append(int(f))
-                    next_id += 1
-            done += len(cur)
+        def frame_done(n, tracks, _before=done, _offset=offset):
             if progress:
-                progress(done, len(df), f"{next_id} tracks")
-        track_ids[seg_rows] = local
+                progress(_before + n, len(df), f"{_offset + tracks} tracks")
+
+        local = _segment_tracks(
+            df.iloc[seg_rows], str(segment), config, load_image, tracker, summary, frame_done
+        )
+        track_ids[seg_rows] = local + offset
+        offset += int(local.max()) + 1
+        done += len(seg_rows)
     out = df.copy()
-    out["track_id"] = track_ids
+    out["track_id"] = pd.factorize(track_ids)[0].astype(np.int64)  # 0.. in order of start
     summary.detections = len(out)
-    summary.tracks = int(next_id)
+    summary.tracks = int(out["track_id"].nunique())
     summary.seconds = time.perf_counter() - start
     return out, summary
+
+
+def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_done):
+    """Track ids (0.., a chain of stitched pieces under its first piece's) of one segment's
+    detections ``seg`` (sorted by frame): the frame-to-frame pass, assembly order kept, then
+    stitching. ``frame_done(detections done, tracks so far)`` after each frame."""
+    frames = seg["frame"].to_numpy(np.int64)
+    uniq = np.unique(frames)
+    key = np.searchsorted(uniq, frames)
+    dets = det_arrays(seg, tracker.classes, config.image_width, config.image_height, key)
+    frame_rows = {int(k): np.flatnonzero(key == k) for k in range(len(uniq))}
+    images = seg["image"].to_numpy(object)
+
+    def load_frame(k):
+        if load_image is None:
+            return None
+        try:
+            return load_image(segment, str(images[frame_rows[k][0]]))
+        except InputError as err:
+            summary.skipped_images.append(str(err))
+            return None
+
+    ctx = SegmentContext(dets, frame_rows, load_frame if tracker.needs_images else None)
+    summary.segments += 1
+    summary.frames += len(uniq)
+    summary.single_frame_segments += int(len(uniq) == 1)
+    # live tracks: parallel lists of track id, tail row, tail frame number
+    live_id: list[int] = []
+    live_tail: list[int] = []
+    live_frame: list[int] = []
+    local = np.full(len(seg), -1, np.int64)
+    layout = LayoutMemory()
+    next_id = 0
+    for k, f in enumerate(uniq):
+        cur = frame_rows[k]
+        groups = frame_assemblies(dets.box[cur]) if config.assemblies else None
+        keep = [i for i, lf in enumerate(live_frame) if f - lf <= config.max_gap + 1]
+        live_id = [live_id[i] for i in keep]
+        live_tail = [live_tail[i] for i in keep]
+        live_frame = [live_frame[i] for i in keep]
+        rows, cols = np.zeros(0, np.int64), np.zeros(0, np.int64)
+        if live_tail:
+            cost = np.asarray(tracker.cost(np.asarray(live_tail), cur, ctx), np.float64)
+            missed = f - np.asarray(live_frame) - 1
+            cost = cost + config.gap_penalty * missed[:, None]
+            rows, cols = assign(cost, config.cutoff)
+            if groups is not None:
+                tails = live_id.__getitem__
+                cols = repair(rows, cols, cost, config.cutoff, tails, dets.box[cur], groups, layout)
+        matched = set()
+        for r, c in zip(rows, cols, strict=True):
+            local[cur[c]] = live_id[r]
+            live_tail[r] = int(cur[c])
+            live_frame[r] = int(f)
+            matched.add(int(c))
+        for c in range(len(cur)):
+            if c not in matched:
+                local[cur[c]] = next_id
+                live_id.append(next_id)
+                live_tail.append(int(cur[c]))
+                live_frame.append(int(f))
+                next_id += 1
+        if groups is not None:
+            layout.record(local[cur], dets.box[cur], groups)
+        frame_done(int(cur[-1]) + 1, next_id)
+    if config.stitch_radius_m > 0:
+        local, joins = stitch_pieces(
+            local,
+            frames,
+            dets.lat,
+            dets.lon,
+            seg["forward_m"].to_numpy(np.float64),
+            dets.label,
+            seg["score"].to_numpy(np.float64),
+            layout,
+            config.stitch_radius_m,
+            config.stitch_gap,
+        )
+        summary.stitched += joins
+    return local

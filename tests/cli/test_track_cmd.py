@@ -38,6 +38,35 @@ def test_track_geometric_file(scene):
     assert "2 tracks" in r.output
 
 
+def test_track_assembly_and_stitch_options_reach_the_stage(scene):
+    tmp, det = scene
+    # sign A missed in frame 1 and the tracker not allowed to wait: two pieces of A
+    df = read_table(det, "detections")
+    gap = tmp / "gap.parquet"
+    meta = df.attrs["signhunter"]
+    write_table(df[~((df["frame"] == 1) & (df["label"] == "R1-1"))], gap, "detections", meta)
+    base = ["track", str(gap), "--method", "geometric", "--max-gap", "0"]
+    r = run([*base, "-o", str(tmp / "a.parquet"), "--no-assemblies", "--stitch-radius", "0"])
+    assert r.exit_code == 0, r.output
+    t = read_table(tmp / "a.parquet", "tracks")
+    assert t["track_id"].nunique() == 3 and "0 pieces joined" in r.output
+    assert t.attrs["signhunter"]["track"] | {"model": None} == {
+        "method": "geometric",
+        "cutoff": 0.7,
+        "max_gap": 0,
+        "assemblies": False,
+        "stitch_radius_m": 0.0,
+        "stitch_gap": 10,
+        "model": None,
+    }
+    r = run([*base, "-o", str(tmp / "b.parquet")])  # default: stitched back into one
+    assert r.exit_code == 0, r.output
+    assert read_table(tmp / "b.parquet", "tracks")["track_id"].nunique() == 2
+    assert "1 piece joined" in r.output
+    r = run([*base, "-o", str(tmp / "c.parquet"), "--stitch-gap", "-1"])
+    assert r.exit_code != 0 and "stitch_gap must be >= 0" in r.output
+
+
 def test_track_learned_from_stdin_with_a_missing_image(scene, tmp_path):
     import torch
 

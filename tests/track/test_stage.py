@@ -12,7 +12,8 @@ from signhunter.track.trackers import LearnedTracker, get_tracker
 
 
 def geometric(**kw):
-    return TrackConfig(method="geometric", **kw)
+    """The geometric tracker's frame-to-frame pass alone (stitching off unless asked)."""
+    return TrackConfig(method="geometric", **({"stitch_radius_m": 0.0} | kw))
 
 
 def test_geometric_three_frames_two_tracks():
@@ -40,6 +41,10 @@ def test_track_waits_only_max_gap_frames():
     assert out["track_id"].nunique() == 4
     out = track(df, geometric(max_gap=3)).table
     assert out["track_id"].nunique() == 2
+    # stitching joins each sign's two pieces: same label, same place, 4 frames apart <= 10
+    result = track(df, geometric(max_gap=2, stitch_radius_m=8.0, stitch_gap=10))
+    assert result.table["track_id"].nunique() == 2 and result.summary.stitched == 2
+    assert list(result.table["track_id"]) == [0, 1, 0, 1]
 
 
 def test_cost_over_cutoff_splits():
@@ -67,8 +72,11 @@ def test_iou_baseline():
         det_row(1, 1, 8.0, 5.0, 40.0, box=(102, 100, 122, 120)),  # IoU 18*20/(22*20)=0.818
         det_row(2, 2, 16.0, 5.0, 40.0, box=(200, 100, 220, 120)),
     ]  # no overlap
-    out = track(frame_table(rows), TrackConfig(method="iou")).table
+    out = track(frame_table(rows), TrackConfig(method="iou", stitch_radius_m=0.0)).table
     assert list(out["track_id"]) == [0, 0, 1]
+    # the third box is the same sign at the same place: stitching joins the pieces
+    out = track(frame_table(rows), TrackConfig(method="iou")).table
+    assert list(out["track_id"]) == [0, 0, 0]
 
 
 def test_empty_detections_give_empty_tracks():
@@ -110,6 +118,15 @@ def test_tracks_table_is_refused():
     df = two_signs().assign(track_id=0)
     with pytest.raises(SchemaError, match="tracks"):
         track(df, geometric())
+
+
+@pytest.mark.parametrize(
+    "field, value, says",
+    [("stitch_radius_m", -1.0, "stitch_radius_m must be >= 0"), ("stitch_gap", -1, "stitch_gap")],
+)
+def test_stitch_settings_are_checked(field, value, says):
+    with pytest.raises(ConfigError, match=says):
+        TrackConfig(**{field: value})
 
 
 def test_unknown_method():
