@@ -195,12 +195,19 @@ def table(results: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def cost_parser(doc: str) -> argparse.ArgumentParser:
+    """The command line of the per-frame cost benchmarks (this one, detect_runtime): the
+    docstring's first line, and --threads, --frames, --repeats and --threshold."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--frames", type=int, default=3)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--threshold", type=float, default=0.5, help="detect's default cut")
+    return ap
+
+
+def main() -> None:
+    ap = cost_parser(__doc__)
     ap.add_argument("--real", type=Path, default=None)
     ap.add_argument("--real-frames", type=int, default=2)
     ap.add_argument("--json", type=Path)

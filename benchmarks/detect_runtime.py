@@ -16,12 +16,13 @@ torch's (boxes in px, scores). A runtime whose package is missing is left out wi
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import tempfile
 import time
 from pathlib import Path
+
+from benchmarks.detect_profile import cost_parser
 
 
 def _best(fn, repeats: int):
@@ -125,11 +126,7 @@ def table(r: dict) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--frames", type=int, default=3)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--threshold", type=float, default=0.5, help="detect's default cut")
+    ap = cost_parser(__doc__)
     ap.add_argument("--runtimes", nargs="+", default=["torch", "onnx", "openvino"])
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()

@@ -27,7 +27,7 @@ def main(argv=None) -> None:
     from signhunter.detect.evaluation import evaluate_detections, true_detections
     from signhunter.detect.ranging import read_range_model
     from signhunter.detect.stage import finish
-    from signhunter.geo import position_to_offset
+    from signhunter.geo import CAMERA_POSE, float_columns, position_to_offset
     from signhunter.io.segments import read_survey
     from signhunter.tables import read_table
 
@@ -60,11 +60,7 @@ def main(argv=None) -> None:
                 tp = true_detections(d, sv.annotations)
                 dd = d.set_index("detection_id").loc[tp["detection_id"]]
                 z, _ = position_to_offset(
-                    dd["camera_lat"].to_numpy(np.float64),
-                    dd["camera_lon"].to_numpy(np.float64),
-                    dd["camera_heading"].to_numpy(np.float64),
-                    tp["truth_lat"].to_numpy(np.float64),
-                    tp["truth_lon"].to_numpy(np.float64),
+                    *float_columns(dd, *CAMERA_POSE), *float_columns(tp, "truth_lat", "truth_lon")
                 )
                 rel = np.log(dd["forward_m"].to_numpy(np.float64) / np.asarray(z))
                 bias = float(np.median(rel))

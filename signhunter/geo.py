@@ -122,6 +122,15 @@ def position_to_offset(cam_lat, cam_lon, heading_deg, lat, lon, method="spherica
     return get_transform(method).inverse(cam_lat, cam_lon, heading_deg, lat, lon)
 
 
+CAMERA_POSE = ("camera_lat", "camera_lon", "camera_heading")  # a table's camera pose columns
+
+
+def float_columns(rows, *names: str) -> list[np.ndarray]:
+    """The columns ``names`` of a table as float64 arrays, in that order (e.g. a row's camera
+    pose and position for :func:`position_to_offset`: ``*CAMERA_POSE, "lat", "lon"``)."""
+    return [rows[c].to_numpy(np.float64) for c in names]
+
+
 def haversine_m(lat1, lon1, lat2, lon2):
     """Great-circle distance in metres, R = 6,371,000 m (the paper's Results)."""
     lat1, lon1, lat2, lon2 = (np.radians(v) for v in _arrays(lat1, lon1, lat2, lon2))

@@ -20,6 +20,7 @@ one line naming the file.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -142,6 +143,15 @@ def read_config(path: str | Path, kind: str, config_cls):
     if not getattr(config, "classes", None):
         raise ModelError(f"the {kind} configuration has no class list", header.source)
     return config, header
+
+
+def sha256_of(path: Path) -> str:
+    """The SHA-256 of a file (a model's weights, an export), read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def write_header(path: str | Path, kind: str, body: dict, provenance: dict | None = None) -> Path:

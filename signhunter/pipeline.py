@@ -99,7 +99,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     from signhunter.evaluate.inventory import truth_inventory_of
     from signhunter.evaluate.metrics import metrics_json
     from signhunter.evaluate.stage import evaluate
-    from signhunter.io.segments import find_segments, read_survey
+    from signhunter.io.segments import find_segments, read_survey, refuse_box_only
     from signhunter.report.data import load_run
     from signhunter.report.html import build_report
     from signhunter.tables import atomic_write_text
@@ -110,13 +110,10 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
 
     # --- read: segments, frames and (when present) the annotated truth
     sources = find_segments(paths)
-    box_only = [s for s in sources if s.box_only]
-    if box_only:  # refused before any work: track and condense need camera positions
-        raise InputError(
-            f"a {box_only[0].kind} set has no camera positions, and run maps signs from "
-            "geotagged frames: detect --boxes-only finds boxes without them",
-            box_only[0].path,
-        )
+    refuse_box_only(  # before any work: track and condense need camera positions
+        sources,
+        ", and run maps signs from geotagged frames: detect --boxes-only finds boxes without them",
+    )
     model_info(config.detector_dir)  # a bad model folder fails before any work
     runner = make_engine(config.engine)  # local, or a Ray cluster (signhunter.engines)
     survey = read_survey(sources)

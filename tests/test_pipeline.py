@@ -13,10 +13,12 @@ import subprocess
 import sys
 
 import pytest
+from cli_helpers import synth_world
 from typer.testing import CliRunner
 
 from signhunter import tables
 from signhunter.cli.app import build_app
+from signhunter.evaluate.metrics import METRE_KEYS
 
 pytestmark = pytest.mark.slow  # the whole pipeline on full-size frames
 
@@ -24,22 +26,7 @@ pytestmark = pytest.mark.slow  # the whole pipeline on full-size frames
 @pytest.fixture(scope="module")
 def world(tmp_path_factory):
     out = tmp_path_factory.mktemp("pipeline") / "world"
-    r = CliRunner().invoke(
-        build_app(),
-        [
-            "synth",
-            str(out),
-            "--segments",
-            "1",
-            "--frames",
-            "4",
-            "--seed",
-            "11",
-            "--environment",
-            "town",
-        ],
-    )
-    assert r.exit_code == 0, r.output
+    synth_world(out, "--segments", 1, "--frames", 4, "--seed", 11, "--environment", "town")
     return out
 
 
@@ -94,18 +81,7 @@ def test_shell_pipeline_gives_the_same_metrics(world, run_dir):
     assert proc.returncode == 0, proc.stderr[-2000:]
     piped = json.loads(proc.stdout)
     ran = json.loads((run_dir / "metrics.json").read_text())
-    for key in (
-        "tp",
-        "fp",
-        "fn",
-        "precision",
-        "recall",
-        "f1",
-        "error_mean_m",
-        "error_median_m",
-        "error_p90_m",
-        "error_std_m",
-    ):
+    for key in ("tp", "fp", "fn", "precision", "recall", "f1", *METRE_KEYS):
         assert piped[key] == ran[key], key
     assert "Traceback" not in proc.stderr
 

@@ -108,21 +108,18 @@ def test_table_of_another_stage_is_named(tmp_path):
         tables.read_table(path, "detections")
 
 
-def test_wrong_type_names_expected_and_found(tmp_path):
-    df = detections()
-    df["label"] = [1, 2, 3]
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        (lambda df: df.assign(label=[1, 2, 3]), r"column 'label' .*expected string, found int64"),
+        (lambda df: df.assign(lat=df["lat"].astype(np.float32)), "expected double, found float"),
+    ],
+    ids=["wrong-type", "float32-position"],
+)
+def test_a_column_of_another_type_names_expected_and_found(tmp_path, change, says):
     path = tmp_path / "bad.parquet"
-    pq.write_table(pa.Table.from_pandas(df), path)
-    with pytest.raises(SchemaError, match=r"column 'label' .*expected string, found int64"):
-        tables.read_table(path, "detections")
-
-
-def test_float32_position_is_refused(tmp_path):
-    df = detections()
-    df["lat"] = df["lat"].astype(np.float32)
-    path = tmp_path / "bad.parquet"
-    pq.write_table(pa.Table.from_pandas(df), path)
-    with pytest.raises(SchemaError, match="expected double, found float"):
+    pq.write_table(pa.Table.from_pandas(change(detections())), path)
+    with pytest.raises(SchemaError, match=says):
         tables.read_table(path, "detections")
 
 

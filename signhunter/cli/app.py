@@ -75,12 +75,33 @@ def summary_line(doc: str | None, limit: int = 72) -> str:
     return first
 
 
+_LIST_ITEM = re.compile(r"^\s*(?:[-*]|\d+\.)\s")
+
+
+def reflowed(doc: str | None) -> str:
+    """A docstring as help text: paragraphs kept, the hard wraps inside each joined (rich would
+    print them as line breaks mid-sentence); a list item ("- ", "* ", "1. ") and a line
+    indented deeper than the paragraph start a line of their own."""
+    out = []
+    for para in inspect.cleandoc(doc or "").split("\n\n"):
+        lines: list[str] = []
+        for line in para.splitlines():
+            if not lines or _LIST_ITEM.match(line) or line.startswith("    "):
+                lines.append(line.rstrip())
+            else:
+                lines[-1] = f"{lines[-1]} {line.strip()}"
+        out.append("\n".join(lines))
+    return "\n\n".join(out)
+
+
 def _short_helps(app: typer.Typer) -> None:
-    """Give every command (and sub-app) without one a ``short_help`` made by :func:`summary_line`;
-    the full docstring stays the command's own ``--help``."""
+    """Give every command (and sub-app) without one a ``short_help`` made by :func:`summary_line`
+    and its own ``--help`` the docstring :func:`reflowed`."""
     for info in app.registered_commands:
+        doc = info.help or inspect.getdoc(info.callback)
         if info.short_help is None:
-            info.short_help = summary_line(info.help or inspect.getdoc(info.callback))
+            info.short_help = summary_line(doc)
+        info.help = reflowed(doc)
     for group in app.registered_groups:
         _short_helps(group.typer_instance)
 

@@ -76,6 +76,14 @@ def track_progress(items: Iterable, total: int, description: str, console: Conso
             bar.advance(task)
 
 
+def set_torch_threads(threads: int | None) -> None:
+    """``--threads``: torch's CPU threads in this process (None or 0: torch's default)."""
+    if threads:
+        import torch
+
+        torch.set_num_threads(threads)
+
+
 def training_command(trainer: str, paths, params: dict) -> str:
     """The exact ``signhunter train TRAINER`` command, every option given spelled out (a flag
     pair as ``--x`` / ``--no-x``, a repeatable option once per value), to record with weights."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
-from signhunter.cli.options import condense_method_option, sign_filter_option
+from signhunter.cli.options import condense_method_option, sign_filter_option, stdin_table_argument
 from signhunter.condense.config import CondenseConfig
 
 _D = CondenseConfig()  # the defaults, declared once in the config
@@ -17,9 +17,7 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def condense_command(
-    tracks: str = typer.Argument(
-        "-", help="The tracks table (Parquet); '-' or nothing reads standard input."
-    ),
+    tracks: str = stdin_table_argument("tracks"),
     output: str | None = typer.Option(
         None,
         "-o",

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.common import handle_errors, progress, set_torch_threads, stderr_console
 from signhunter.cli.options import (
     camera_option,
     detector_option,
@@ -101,7 +101,7 @@ def detect_command(
     from signhunter.detect.weights import model_info
     from signhunter.engines import make_engine
     from signhunter.errors import InputError
-    from signhunter.io.segments import find_segments, read_survey
+    from signhunter.io.segments import find_segments, read_survey, refuse_box_only
     from signhunter.tables import resolve_output
 
     console = stderr_console()
@@ -125,21 +125,13 @@ def detect_command(
         from signhunter.detect.camera import read_camera_file
 
         read_camera_file(camera)  # a bad camera file is named before any work
-    if threads:
-        import torch
-
-        torch.set_num_threads(threads)
+    set_torch_threads(threads)
     from signhunter.cli.frames_cmd import sample_videos
 
     paths = sample_videos(paths, track, frames_dir, every_s, every_m, time_offset)
     sources = find_segments(paths)
-    if not boxes_only and any(s.box_only for s in sources):
-        first = next(s for s in sources if s.box_only)
-        raise InputError(
-            f"a {first.kind} set has no camera positions: give --boxes-only to detect boxes "
-            "without positions",
-            first.path,
-        )
+    if not boxes_only:
+        refuse_box_only(sources, ": give --boxes-only to detect boxes without positions")
     model_info(model_dir)  # a bad model folder fails before any work
     survey = read_survey(sources, keep_unplaced=boxes_only)
     empty = [p for p in survey.problems if p.kind == "empty-segment"]

@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console
+from signhunter.cli.options import required_argument
 from signhunter.errors import ConfigError, InputError, unknown_name
 
 
@@ -55,10 +56,8 @@ def _segment_folder(name: str, meta: dict, data: Path | None, table: Path) -> Pa
 
 @handle_errors
 def draw_command(
-    source: Path = typer.Argument(
-        ...,
-        help="A segment folder, or an annotations, detections or tracks table (Parquet).",
-        show_default=False,
+    source: Path = required_argument(
+        "A segment folder, or an annotations, detections or tracks table (Parquet)."
     ),
     frame: int = typer.Option(..., "--frame", help="Frame number (0-based)."),
     output: Path = typer.Option(..., "-o", "--output", help="Image to write (.png or .jpg)."),

@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console
-from signhunter.cli.options import radius_option
+from signhunter.cli.options import radius_option, stdin_table_argument
 from signhunter.evaluate.config import EvaluateConfig
 
 _D = EvaluateConfig()
@@ -22,9 +22,7 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def evaluate_command(
-    signs: str = typer.Argument(
-        "-", help="The signs table (Parquet); '-' or nothing reads standard input."
-    ),
+    signs: str = stdin_table_argument("signs"),
     truth: Path = typer.Option(
         ...,
         "--truth",

@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console
+from signhunter.cli.options import required_argument
 
 
 def register(app: typer.Typer) -> None:
@@ -16,12 +17,11 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def evaluate_detector_command(
-    detections: str = typer.Argument(..., help="Detections table ('-' for standard input)."),
+    detections: str = required_argument("Detections table ('-' for standard input)."),
     paths: list[Path] = typer.Argument(
         ...,
         help="The segments with their annotations (truth): ARTS v2 / synthetic, or box-only "
         "sets (GTSDB, COCO, YOLO, VOC).",
-        show_default=False,
     ),
     output: str | None = typer.Option(
         None, "-o", "--output", help="metrics JSON; standard output when piped."

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, stderr_console
-from signhunter.cli.options import threads_option
+from signhunter.cli.common import handle_errors, set_torch_threads, stderr_console
+from signhunter.cli.options import required_argument, threads_option
 from signhunter.detect.export_dense import FORMATS
 
 
@@ -18,9 +18,7 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def export_model_command(
-    model_dir: Path = typer.Argument(
-        ..., help="Model folder (model.safetensors + config.json).", show_default=False
-    ),
+    model_dir: Path = required_argument("Model folder (model.safetensors + config.json)."),
     fmt: str = typer.Option("onnx", "--format", help=f"Export format: {' or '.join(FORMATS)}."),
     output: Path | None = typer.Option(
         None,
@@ -50,19 +48,17 @@ def export_model_command(
     or dense.xml + dense.bin beside a JSON header naming the weights' sha256; anchors, NMS, the
     crop classifier and the offsets stay in torch.
     """
-    from signhunter.detect.export_dense import FILES, export_dense, header_path, sha256_of
+    from signhunter.detect.export_dense import FILES, export_dense, header_path
     from signhunter.detect.runtime import detector_of
     from signhunter.detect.weights import WEIGHTS_FILE, load_model
     from signhunter.errors import ConfigError
+    from signhunter.modelio import sha256_of
 
     if fmt not in FORMATS:
         raise ConfigError(f"unknown export format {fmt!r}: expected one of {', '.join(FORMATS)}")
     if int8 and fmt != "onnx":
         raise ConfigError("--int8 quantizes the ONNX export: give --format onnx")
-    if threads:
-        import torch
-
-        torch.set_num_threads(threads)
+    set_torch_threads(threads)
     model, info = load_model(model_dir)
     detector = detector_of(model)
     sha = sha256_of(Path(info.path) / WEIGHTS_FILE)

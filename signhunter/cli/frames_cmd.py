@@ -16,6 +16,7 @@ from signhunter.cli.common import handle_errors, progress, stderr_console
 from signhunter.cli.options import (
     every_m_option,
     every_s_option,
+    required_argument,
     time_offset_option,
     track_option,
 )
@@ -27,9 +28,7 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def frames_command(
-    video: Path = typer.Argument(
-        ..., help="The video (MP4, MOV, MKV, AVI) of a drive.", show_default=False
-    ),
+    video: Path = required_argument("The video (MP4, MOV, MKV, AVI) of a drive."),
     track: Path | None = track_option(),
     output: Path | None = typer.Option(
         None,

@@ -69,6 +69,18 @@ def sign_filter_option(default: str, *flags: str, help: str):
     )
 
 
+def required_argument(help: str):
+    """A positional argument the command cannot run without (``[required]``, no default)."""
+    return typer.Argument(..., help=help, show_default=False)
+
+
+def stdin_table_argument(table: str):
+    """The input table of a pipeline stage: a Parquet file, or standard input by default."""
+    return typer.Argument(
+        "-", help=f"The {table} table (Parquet); '-' or nothing reads standard input."
+    )
+
+
 def _fail(message) -> None:
     """One red line and exit 2 (a ConfigError's code), as every refused option."""
     print_error(message)
@@ -170,7 +182,7 @@ SEGMENTS_HELP = (
 
 
 def segment_paths_argument(extra_help: str = ""):
-    return typer.Argument(..., help=SEGMENTS_HELP + extra_help, show_default=False)
+    return required_argument(SEGMENTS_HELP + extra_help)
 
 
 def detector_option():

@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console
+from signhunter.cli.options import required_argument
 from signhunter.report.config import ReportConfig
 
 REPORT_FILE = "report.html"
@@ -18,11 +19,9 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def report_command(
-    run_dir: Path = typer.Argument(
-        ...,
-        help="Run folder: signs.parquet and whatever else the stages wrote "
-        "(detections, tracks, metrics.json, matches).",
-        show_default=False,
+    run_dir: Path = required_argument(
+        "Run folder: signs.parquet and whatever else the stages wrote "
+        "(detections, tracks, metrics.json, matches)."
     ),
     output: Path | None = typer.Option(
         None,

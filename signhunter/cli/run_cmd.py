@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.common import handle_errors, progress, set_torch_threads, stderr_console
 from signhunter.cli.options import (
     camera_option,
     condense_method_option,
@@ -116,10 +116,7 @@ def run_command(
         detector_dir=None if model is None else str(model),
         engine=engine_config(engine, address, actors, actor_device, actor_threads),
     )
-    if threads:
-        import torch
-
-        torch.set_num_threads(threads)
+    set_torch_threads(threads)
     from signhunter.changes.years import survey_years
     from signhunter.cli.frames_cmd import sample_videos
 

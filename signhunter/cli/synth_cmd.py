@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
+from signhunter.cli.options import required_argument
 from signhunter.synth.config import DEFAULTS, ENVIRONMENT_CHOICES
 
 
@@ -16,9 +17,7 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def synth_command(
-    out: Path = typer.Argument(
-        ..., help="Folder to write (must be new or empty).", show_default=False
-    ),
+    out: Path = required_argument("Folder to write (must be new or empty)."),
     segments: int = typer.Option(DEFAULTS.segments, "--segments", help="Road segments."),
     frames: int = typer.Option(DEFAULTS.frames, "--frames", help="Frames per segment (1 fps)."),
     seed: int = typer.Option(DEFAULTS.seed, "--seed", help="Random seed: same seed, same bytes."),

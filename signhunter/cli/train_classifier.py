@@ -12,10 +12,11 @@ from signhunter.cli.common import (
     progress,
     read_detections_for,
     read_sources,
+    set_torch_threads,
     stderr_console,
     training_command,
 )
-from signhunter.cli.options import threads_option
+from signhunter.cli.options import required_argument, threads_option
 from signhunter.detect.config import ClassifierConfig, ClassifierTrainConfig
 
 _C = ClassifierConfig()
@@ -25,10 +26,6 @@ WORST_LISTED = 5
 
 def register_train(train_app: typer.Typer) -> None:
     train_app.command("classifier")(train_classifier_command)
-
-
-def command_line(paths, params: dict) -> str:
-    return training_command("classifier", paths, params)
 
 
 def detector_split(out: Path) -> dict:
@@ -58,8 +55,8 @@ def detector_split(out: Path) -> dict:
 
 @handle_errors
 def train_classifier_command(
-    paths: list[Path] = typer.Argument(
-        ..., help="Training segments (ARTS v2 / synthetic): the detector's.", show_default=False
+    paths: list[Path] = required_argument(
+        "Training segments (ARTS v2 / synthetic): the detector's."
     ),
     out: Path = typer.Option(
         ..., "--out", help="The class-agnostic detector's model folder (the classifier goes in)."
@@ -133,10 +130,7 @@ def train_classifier_command(
         threads=threads,
     ).validate()
     cfg = ClassifierConfig(crop_px=crop_px).validate()
-    import torch
-
-    if threads:
-        torch.set_num_threads(threads)
+    set_torch_threads(threads)
     survey, sources = read_sources(paths)
     mined = None
     if negatives:
@@ -162,7 +156,7 @@ def train_classifier_command(
             cfg,
             tc,
             on_step=advance,
-            command=command_line(paths, params),
+            command=training_command("classifier", paths, params),
             negatives=mined,
             sources=sources,
             renderers=catalogue_renderers(),

@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console, training_command
+from signhunter.cli.options import required_argument
 from signhunter.condense.config import CondenseConfig
 
 _D = CondenseConfig()
@@ -18,11 +19,9 @@ def register_train(train_app: typer.Typer) -> None:
 
 @handle_errors
 def train_confidence_command(
-    paths: list[Path] = typer.Argument(
-        ...,
-        help="Tracks tables (from `signhunter track`) of annotated segments no other model "
-        "was trained on.",
-        show_default=False,
+    paths: list[Path] = required_argument(
+        "Tracks tables (from `signhunter track`) of annotated segments no other model "
+        "was trained on."
     ),
     out: Path = typer.Option(..., "--out", help="Where to write the model (JSON)."),
     truth: list[Path] = typer.Option(

@@ -11,10 +11,11 @@ from signhunter.cli.common import (
     progress,
     read_detections_for,
     read_sources,
+    set_torch_threads,
     stderr_console,
     training_command,
 )
-from signhunter.cli.options import device_option, threads_option
+from signhunter.cli.options import device_option, required_argument, threads_option
 from signhunter.detect.config import DetectorConfig, TrainConfig
 
 _M = DetectorConfig()
@@ -52,17 +53,11 @@ def parse_sizes(text: str) -> tuple[int, ...]:
         raise ConfigError(f"--anchor-sizes {text!r}: expected integers like 12,24,48") from None
 
 
-def command_line(paths, params: dict) -> str:
-    return training_command("detector", paths, params)
-
-
 @handle_errors
 def train_detector_command(
-    paths: list[Path] = typer.Argument(
-        ...,
-        help="Training data, one source each: ARTS v2 / synthetic segments (boxes and positions) "
-        "or box-only sets of photographs (GTSDB gt.txt; the GPS term is masked for them).",
-        show_default=False,
+    paths: list[Path] = required_argument(
+        "Training data, one source each: ARTS v2 / synthetic segments (boxes and positions) "
+        "or box-only sets of photographs (GTSDB gt.txt; the GPS term is masked for them)."
     ),
     weight: list[float] = typer.Option(
         [],
@@ -196,10 +191,9 @@ def train_detector_command(
         threads=threads,
         seed=seed,
     ).validate()
+    set_torch_threads(threads)
     import torch
 
-    if threads:
-        torch.set_num_threads(threads)
     if device.startswith("cuda") and not torch.cuda.is_available():
         from signhunter.errors import ConfigError
 
@@ -229,7 +223,7 @@ def train_detector_command(
             mc,
             tc,
             resume=resume,
-            command=command_line(paths, params),
+            command=training_command("detector", paths, params),
             on_step=advance,
             sources=sources,
             unboxed=ignore,

@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console, training_command
+from signhunter.cli.options import required_argument
 from signhunter.detect.ranging import RangeConfig
 
 _R = RangeConfig()
@@ -17,16 +18,10 @@ def register_train(train_app: typer.Typer) -> None:
     train_app.command("range")(train_range_command)
 
 
-def command_line(paths, params: dict) -> str:
-    return training_command("range", paths, params)
-
-
 @handle_errors
 def train_range_command(
-    paths: list[Path] = typer.Argument(
-        ...,
-        help="Annotated segments (ARTS v2 / synthetic) whose true sign positions fit K and f.",
-        show_default=False,
+    paths: list[Path] = required_argument(
+        "Annotated segments (ARTS v2 / synthetic) whose true sign positions fit K and f."
     ),
     out: Path = typer.Option(
         ..., "--out", help="The detector's model folder (range.json goes in)."
@@ -95,7 +90,7 @@ def train_range_command(
                 height_bias=noise.height_bias,
             ).validate(),
         )
-    provenance = {"command": command_line(paths, params)}
+    provenance = {"command": training_command("range", paths, params)}
     if noise is not None:
         provenance["noise"] = {
             "n": noise.n,

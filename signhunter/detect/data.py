@@ -84,17 +84,12 @@ def read_rgb(path: str | Path) -> np.ndarray:
 
 def target_offsets(annotations: pd.DataFrame, transform: str = "spherical") -> np.ndarray:
     """(n, 2) float32 ``forward_m, left_m`` of each annotated sign from its frame's camera pose."""
-    from signhunter.geo import position_to_offset
+    from signhunter.geo import CAMERA_POSE, float_columns, position_to_offset
 
     if len(annotations) == 0:
         return np.zeros((0, 2), np.float32)
     fwd, left = position_to_offset(
-        annotations["camera_lat"].to_numpy(np.float64),
-        annotations["camera_lon"].to_numpy(np.float64),
-        annotations["camera_heading"].to_numpy(np.float64),
-        annotations["lat"].to_numpy(np.float64),
-        annotations["lon"].to_numpy(np.float64),
-        method=transform,
+        *float_columns(annotations, *CAMERA_POSE, "lat", "lon"), method=transform
     )
     return np.stack([fwd, left], axis=1).astype(np.float32)
 

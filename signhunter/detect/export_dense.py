@@ -19,7 +19,6 @@ imported only when an export or a session is made.
 
 from __future__ import annotations
 
-import hashlib
 import io
 import json
 import os
@@ -46,14 +45,6 @@ INSTALL = "pip install onnx onnxruntime openvino (the package's optional 'runtim
 def header_path(export: Path) -> Path:
     """The JSON header beside an exported file (``dense.onnx`` -> ``dense.onnx.json``)."""
     return export.with_name(export.name + ".json")
-
-
-def sha256_of(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def require(module: str, what: str):

@@ -118,16 +118,9 @@ class RangeModel:
 
 
 def _offsets_of(ann: pd.DataFrame, transform: str) -> tuple[np.ndarray, np.ndarray]:
-    from signhunter.geo import position_to_offset
+    from signhunter.geo import CAMERA_POSE, float_columns, position_to_offset
 
-    f, left = position_to_offset(
-        ann["camera_lat"].to_numpy(np.float64),
-        ann["camera_lon"].to_numpy(np.float64),
-        ann["camera_heading"].to_numpy(np.float64),
-        ann["lat"].to_numpy(np.float64),
-        ann["lon"].to_numpy(np.float64),
-        method=transform,
-    )
+    f, left = position_to_offset(*float_columns(ann, *CAMERA_POSE, "lat", "lon"), method=transform)
     return np.asarray(f, np.float64), np.asarray(left, np.float64)
 
 

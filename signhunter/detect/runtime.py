@@ -22,6 +22,7 @@ from pathlib import Path
 
 from signhunter.detect import export_dense as ex
 from signhunter.errors import ConfigError, ModelError
+from signhunter.modelio import sha256_of
 
 RUNTIMES = ("torch", "onnx", "openvino", "onnx-int8")
 
@@ -161,7 +162,7 @@ def load_runtime(
     fmt = "onnx" if name == "onnx-int8" else name
     ex.require("onnxruntime" if fmt == "onnx" else "openvino", f"--runtime {name}")
     model_dir = Path(model_dir)
-    weights_sha = ex.sha256_of(model_dir / ex.WEIGHTS_FILE)
+    weights_sha = sha256_of(model_dir / ex.WEIGHTS_FILE)
     path, _ = ex.find_export(model_dir, name, weights_sha, cache_dir)
     if path is None:
         target = ex.cached_dir(weights_sha, cache_dir)
@@ -181,7 +182,7 @@ def export_id(dense) -> str:
     export made the detections (an int8 export of another calibration is another network), so
     the parts of one are never resumed with another's, and the table's metadata names it."""
     path = getattr(dense, "path", None)
-    return ex.sha256_of(Path(path)) if path is not None else ""
+    return sha256_of(Path(path)) if path is not None else ""
 
 
 def detector_of(model):

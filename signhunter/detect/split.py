@@ -171,6 +171,21 @@ def split_sources(
     )
 
 
+def split_training(frames, annotations, roots, sources, tc) -> SourceSplit:
+    """:func:`split_sources` with a training config's split settings (``test_fraction``,
+    ``split_radius_m``, ``seed``, ``block_frames``): the detector's and the crop classifier's."""
+    return split_sources(
+        frames,
+        annotations,
+        roots,
+        sources,
+        tc.test_fraction,
+        tc.split_radius_m,
+        tc.seed,
+        tc.block_frames,
+    )
+
+
 def unboxed_regions(
     detections: pd.DataFrame,
     annotations: pd.DataFrame,

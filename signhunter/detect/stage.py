@@ -177,7 +177,7 @@ def finish(
     """Part rows (in frame order) to the detections table: ids and ``lat, lon`` (and, for a
     two-stage model, the extra columns ``det_score, class_score``). ``boxes_only``: offsets and
     positions are null (no camera pose to place a sign with)."""
-    from signhunter.geo import offset_to_position
+    from signhunter.geo import CAMERA_POSE, float_columns, offset_to_position
 
     extras = CLASSIFIER_COLUMNS if two_stage else []
     if len(parts) == 0:
@@ -187,12 +187,7 @@ def finish(
         return empty
     df = parts.reset_index(drop=True).copy()
     lat, lon = offset_to_position(
-        df["camera_lat"].to_numpy(np.float64),
-        df["camera_lon"].to_numpy(np.float64),
-        df["camera_heading"].to_numpy(np.float64),
-        df["forward_m"].to_numpy(np.float64),
-        df["left_m"].to_numpy(np.float64),
-        method=transform,
+        *float_columns(df, *CAMERA_POSE, "forward_m", "left_m"), method=transform
     )
     df.insert(0, "detection_id", np.arange(len(df), dtype=np.int64))  # running, in frame order
     df["lat"], df["lon"] = lat, lon

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from signhunter.detect.config import AGNOSTIC, DetectConfig, DetectorConfig, TrainConfig
-from signhunter.detect.split import split_sources
+from signhunter.detect.split import split_training
 from signhunter.errors import ConfigError, InputError
 from signhunter.io.boxsets import ignored
 from signhunter.tables import atomic_write, atomic_write_text
@@ -146,16 +146,7 @@ def train_detector(
         raise InputError("no frames to train on")
     if unboxed is not None and len(unboxed):
         annotations = pd.concat([annotations, unboxed], ignore_index=True)
-    split = split_sources(
-        frames,
-        annotations,
-        roots,
-        sources,
-        tc.test_fraction,
-        tc.split_radius_m,
-        tc.seed,
-        tc.block_frames,
-    )
+    split = split_training(frames, annotations, roots, sources, tc)
     frames, annotations, roots = split.frames, split.annotations, split.roots
     train_segs, test_segs = split.train_segments, split.test_segments
     train_frames = frames[frames["segment"].isin(train_segs)].reset_index(drop=True)

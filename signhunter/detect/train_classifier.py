@@ -171,23 +171,14 @@ def train_classifier(
 def _prepare(frames, annotations, roots, cfg, tc, on_step, negatives, sources, renderers):
     """Split as the detector does, fix the class list, cut every crop: a :class:`_TrainingData`."""
     from signhunter.detect.classifier import BACKGROUND
-    from signhunter.detect.split import box_only_segments, split_sources
+    from signhunter.detect.split import box_only_segments, split_training
     from signhunter.io.boxsets import ignored
 
     if len(frames) == 0:
         raise InputError("no frames to train on")
     if negatives is not None:  # a box-only set's "false positives" may be signs it never boxed
         negatives = negatives[~negatives["segment"].isin(box_only_segments(frames))]
-    split = split_sources(
-        frames,
-        annotations,
-        roots,
-        sources,
-        tc.test_fraction,
-        tc.split_radius_m,
-        tc.seed,
-        tc.block_frames,
-    )
+    split = split_training(frames, annotations, roots, sources, tc)
     frames, roots = split.frames, split.roots
     ann = split.annotations.reset_index(drop=True)
     ann = ann[~ignored(ann)]  # ignore boxes are neither a class nor background

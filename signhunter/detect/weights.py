@@ -26,6 +26,7 @@ from signhunter.modelio import (
     pickle_message,
     read_config,
     refuse_pickles,
+    sha256_of,
     write_header,
     write_weights,
 )
@@ -90,14 +91,6 @@ def read_info(model_dir: str | Path) -> ModelInfo:
     return ModelInfo(str(path), config, header.provenance, header.signhunter_version)
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def model_fingerprint(model_dir: str | Path | None = None) -> str:
     """The model's identity for run keys and table metadata: the sha256 of ``model.safetensors``
     alone for a detector that names its own classes and has no ``range.json``; otherwise the
@@ -108,7 +101,7 @@ def model_fingerprint(model_dir: str | Path | None = None) -> str:
     from signhunter.detect.ranging import RANGE_FILE
 
     path = Path(model_dir) if model_dir is not None else default_model_dir()
-    weights = _sha256(path / WEIGHTS_FILE)
+    weights = sha256_of(path / WEIGHTS_FILE)
     names = []
     if tuple(read_info(path).config.classes) == AGNOSTIC:
         names += [clf.WEIGHTS_FILE, clf.CONFIG_FILE]
@@ -119,7 +112,7 @@ def model_fingerprint(model_dir: str | Path | None = None) -> str:
     h = hashlib.sha256(weights.encode())
     for name in names:
         f = path / name
-        h.update(f"{name}:{_sha256(f) if f.is_file() else 'missing'}".encode())
+        h.update(f"{name}:{sha256_of(f) if f.is_file() else 'missing'}".encode())
     return h.hexdigest()
 
 

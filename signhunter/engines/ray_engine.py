@@ -29,8 +29,9 @@ import pandas as pd
 
 from signhunter.engines import EngineConfig
 from signhunter.engines import segment_work as sw
+from signhunter.engines.local import LocalEngine
 from signhunter.errors import ConfigError, SignhunterError, WorkStopped
-from signhunter.stages import Progress, StageResult
+from signhunter.stages import StageResult
 
 
 class DetectActor:
@@ -74,13 +75,14 @@ def segment_run_key(frames, model_id, config, classes, cameras) -> str:
     return hashlib.sha256(f"{base} {plan}".encode()).hexdigest()
 
 
-class RayEngine:
-    """``detect_survey``, ``track`` and ``condense`` on a Ray cluster (module docstring)."""
+class RayEngine(LocalEngine):
+    """``detect_survey``, ``track`` and ``condense`` on a Ray cluster (module docstring); the
+    public methods and their defaults are the local engine's."""
 
     name = "ray"
 
     def __init__(self, config: EngineConfig | None = None):
-        self.config = config or EngineConfig(name="ray")
+        super().__init__(config or EngineConfig(name="ray"))
         self.actor_seconds: dict[int, float] = {}  # segment job -> its time in an actor
         from signhunter.engines.ray_cluster import check_address, require_ray
 
@@ -96,26 +98,16 @@ class RayEngine:
         return connected(self.config.address)
 
     # ------------------------------------------------------------------ detect
-    def detect_survey(
-        self,
-        survey,
-        model_dir: str | Path | None = None,
-        config=None,
-        work_dir: Path | None = None,
-        progress: Progress | None = None,
-        on_export=None,
-    ) -> StageResult:
+    def _detect(self, survey, model_dir, config, work_dir, progress, on_export) -> StageResult:
         from dataclasses import replace
 
         from signhunter.detect import parts as pf
         from signhunter.detect.camera_offsets import detect_setup
-        from signhunter.detect.config import DetectConfig
         from signhunter.detect.runtime import export_id, load_runtime
         from signhunter.detect.stage import DetectSummary, finish, reader_skips
         from signhunter.detect.weights import load_model, model_fingerprint
         from signhunter.metadata import detect_metadata
 
-        config = config or DetectConfig()
         if self.config.actor_device == "cuda":
             if config.runtime != "torch":
                 raise ConfigError(
@@ -254,26 +246,15 @@ class RayEngine:
         return max(1, min(have, jobs))
 
     # ------------------------------------------------------------ track, condense
-    def track(
-        self,
-        detections: pd.DataFrame,
-        config=None,
-        progress: Progress | None = None,
-        source: str = "<detections>",
-        upstream: dict | None = None,
-    ) -> StageResult:
+    def _track(self, detections, config, progress, source, upstream) -> StageResult:
         from signhunter.metadata import track_metadata
-        from signhunter.track.config import TrackConfig
-        from signhunter.track.stage import check_detections, track
+        from signhunter.track.stage import check_detections
         from signhunter.track.trackers import get_tracker
 
-        config = config or TrackConfig()
-        if upstream is None:
-            upstream = dict(detections.attrs.get("signhunter") or {})
         checked = check_detections(detections, source)  # whole-table checks (repeated ids)
         segments = sw.split_segments(checked)
         if len(segments) < 2:
-            return track(detections, config, progress=progress, source=source, upstream=upstream)
+            return super()._track(detections, config, progress, source, upstream)
         tracker = get_tracker(config.method, config)  # a bad model folder fails here, once
         t0 = time.perf_counter()
         args = [(seg, config, source, upstream) for _, seg in segments]
@@ -282,26 +263,14 @@ class RayEngine:
         table.attrs = dict(checked.attrs)
         return StageResult("track", table, summary, track_metadata(upstream, config))
 
-    def condense(
-        self,
-        tracks: pd.DataFrame,
-        config=None,
-        progress: Progress | None = None,
-        source: str = "<tracks>",
-        upstream: dict | None = None,
-    ) -> StageResult:
+    def _condense(self, tracks, config, progress, source, upstream) -> StageResult:
         from signhunter.condense.confidence import load_confidence
-        from signhunter.condense.config import CondenseConfig
         from signhunter.condense.inventory import load_inventory
-        from signhunter.condense.stage import condense
         from signhunter.metadata import condense_metadata
 
-        config = config or CondenseConfig()
-        if upstream is None:
-            upstream = dict(tracks.attrs.get("signhunter") or {})
         segments = sw.split_segments(tracks) if "segment" in tracks.columns else []
         if len(segments) < 2:
-            return condense(tracks, config, progress=progress, source=source, upstream=upstream)
+            return super()._condense(tracks, config, progress, source, upstream)
         load_confidence(config.confidence_model)  # a bad file fails here, before any task
         load_inventory()
         args = [(seg, config, source, upstream) for _, seg in segments]

@@ -31,9 +31,9 @@ import pandas as pd
 
 from signhunter.errors import InputError
 from signhunter.io.arts_xml import ArtsObject, FrameRejected, parse_annotation_xml
-from signhunter.io.images import IMAGE_SUFFIXES, image_size, is_image_name, read_image
+from signhunter.io.images import IMAGE_SUFFIXES, checked_image, image_size, is_image_name
 from signhunter.io.naming import natural_key
-from signhunter.io.problems import SKIPS_FRAME, Problem
+from signhunter.io.problems import SKIPS_FRAME, Problem, corrupt_frame
 from signhunter.io.rows import annotations_frame, frames_frame
 from signhunter.io.trajectory import fill_headings
 from signhunter.schema import FRAMES
@@ -122,15 +122,9 @@ def read_arts_segment(
             continue
         img_path = img_paths[0]
         try:
-            wh = image_size(img_path)
-            if verify_images:
-                read_image(img_path)
+            wh = checked_image(image_size, img_path, verify_images)
         except InputError as err:
-            problems.append(
-                Problem(
-                    str(img_path), f"{err.message}; frame skipped", "corrupt-image", SKIPS_FRAME
-                )
-            )
+            problems.append(corrupt_frame(img_path, err))
             continue
         try:
             ann = parse_annotation_xml(xml_path.read_bytes(), xml_path, wh)

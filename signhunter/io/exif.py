@@ -21,9 +21,9 @@ import pandas as pd
 
 from signhunter.errors import InputError
 from signhunter.io.boxsets import NO_HEADING
-from signhunter.io.images import JPEG_SUFFIXES, is_image_name, read_image
+from signhunter.io.images import JPEG_SUFFIXES, checked_image, is_image_name
 from signhunter.io.naming import natural_key
-from signhunter.io.problems import SKIPS_FRAME, SKIPS_NOTHING, Problem
+from signhunter.io.problems import SKIPS_FRAME, SKIPS_NOTHING, Problem, corrupt_frame
 from signhunter.io.rows import annotations_frame, frames_frame
 from signhunter.io.trajectory import fill_headings, normalise_heading
 
@@ -271,13 +271,9 @@ def read_exif_segment(
     infos: list[tuple[Path, ExifInfo | None]] = []
     for p in photos:
         try:
-            info = read_exif_info(p)
-            if verify_images:
-                read_image(p)
+            info = checked_image(read_exif_info, p, verify_images)
         except InputError as err:
-            problems.append(
-                Problem(str(p), f"{err.message}; frame skipped", "corrupt-image", SKIPS_FRAME)
-            )
+            problems.append(corrupt_frame(p, err))
             info = None
         infos.append((p, info))
 

@@ -134,6 +134,15 @@ def read_image(path: str | Path) -> np.ndarray:
     return np.ascontiguousarray(bgr[:, :, ::-1])
 
 
+def checked_image(read, path: str | Path, verify: bool):
+    """``read(path)`` (an image's size from its header, its EXIF), the image also decoded with
+    ``verify`` (:func:`read_image`): an InputError for one that is missing or corrupt."""
+    out = read(path)
+    if verify:
+        read_image(path)
+    return out
+
+
 def image_size(path: str | Path) -> tuple[int, int]:
     """``(width, height)`` of an image from its header only (no pixel decode)."""
     path = Path(path)

@@ -54,3 +54,9 @@ KINDS = {
     "bad-row": "a frames-table row with a missing value, or a time that cannot be read",
     "cut-video": "a video cut off mid-file: its frames up to the cut were sampled",
 }
+
+
+def corrupt_frame(path, err) -> Problem:
+    """The problem of a frame skipped for its image, which is missing, corrupt or (verified)
+    does not decode: ``err``, the reader's InputError."""
+    return Problem(str(path), f"{err.message}; frame skipped", "corrupt-image", SKIPS_FRAME)

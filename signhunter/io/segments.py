@@ -162,6 +162,14 @@ def find_segments(paths: Iterable[str | Path]) -> list[SegmentSource]:
     ]
 
 
+def refuse_box_only(sources: Iterable[SegmentSource], then: str) -> None:
+    """An InputError naming the first box-only set among ``sources`` (it has no camera
+    positions), its message going on with ``then``; nothing when there is none."""
+    first = next((s for s in sources if s.box_only), None)
+    if first is not None:
+        raise InputError(f"a {first.kind} set has no camera positions{then}", first.path)
+
+
 def _unique_names(items: list[tuple[Path, tuple[str, ...]]]) -> list[str]:
     """Names from the parts, lengthened with parent folders of the absolute path where equal."""
     candidates = []

@@ -24,7 +24,7 @@ from signhunter.changes.config import CHANGE_TYPES, UNSURVEYED
 from signhunter.errors import InputError
 from signhunter.geo import local_en
 from signhunter.report.figures import FONT
-from signhunter.report.map import _north, _scale_bar
+from signhunter.report.map import close_svg, fit_view
 
 CHANGE_COLOURS = {
     "unchanged": "#9a9a9a",
@@ -34,7 +34,6 @@ CHANGE_COLOURS = {
     "replaced": "#9467bd",
     UNSURVEYED: "#c6dbef",  # one survey never had it in view: no change can be told
 }
-MIN_SPAN_M = 50.0
 
 
 def read_scores(path: Path) -> dict:
@@ -71,11 +70,7 @@ def changes_svg(changes: pd.DataFrame, width: int = 960, height: int = 600) -> s
     lat0, lon0 = float(lat.mean()), float(lon.mean())
     e, n = local_en(lat0, lon0, lat, lon)
     e, n = np.atleast_1d(e), np.atleast_1d(n)
-    pad = 24
-    span_e = max(float(e.max() - e.min()), MIN_SPAN_M)
-    span_n = max(float(n.max() - n.min()), MIN_SPAN_M)
-    scale = min((width - 2 * pad) / span_e, (height - 2 * pad) / span_n)
-    ce, cn = (e.max() + e.min()) / 2, (n.max() + n.min()) / 2
+    scale, ce, cn = fit_view(e, n, width, height)
 
     def xy(la, lo):
         ee, nn = local_en(lat0, lon0, float(la), float(lo))
@@ -115,10 +110,7 @@ def changes_svg(changes: pd.DataFrame, width: int = 960, height: int = 600) -> s
                 f'<circle class="change {kind}" cx="{x:.1f}" cy="{y:.1f}" r="{radius}" '
                 f'fill="{c}" stroke="#fff" stroke-width="0.8">{t}</circle>'
             )
-    out.append(_scale_bar(width, height, scale))
-    out.append(_north(width))
-    out.append("</svg>")
-    return "".join(out)
+    return close_svg(out, width, height, scale)
 
 
 def _fmt(v) -> str:

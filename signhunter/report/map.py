@@ -150,11 +150,7 @@ def map_svg(points: MapPoints, width: int = 960, height: int = 600, title: str =
         )
 
     e, n = en(lat, lon)
-    pad = 24
-    span_e = max(float(e.max() - e.min()), MIN_SPAN_M)
-    span_n = max(float(n.max() - n.min()), MIN_SPAN_M)
-    scale = min((width - 2 * pad) / span_e, (height - 2 * pad) / span_n)  # px per metre
-    ce, cn = (e.max() + e.min()) / 2, (n.max() + n.min()) / 2
+    scale, ce, cn = fit_view(e, n, width, height)
 
     def xy(la, lo):
         ee, nn = en(la, lo)
@@ -202,10 +198,22 @@ def map_svg(points: MapPoints, width: int = 960, height: int = 600, title: str =
             f'<text class="segment-name" x="{float(x):.1f}" y="{float(y) - 12:.1f}" '
             f'text-anchor="middle" fill="#555">{escape(name)}</text>'
         )
-    out.append(_scale_bar(width, height, scale))
-    out.append(_north(width))
-    out.append("</svg>")
-    return "".join(out)
+    return close_svg(out, width, height, scale)
+
+
+def fit_view(e, n, width: int, height: int, pad: int = 24):
+    """``(scale, ce, cn)`` of the points at local east / north ``e``, ``n`` (metres) drawn on a
+    ``width`` x ``height`` map: px per metre fitting them (at least :data:`MIN_SPAN_M` across)
+    inside ``pad``, and their centre."""
+    span_e = max(float(e.max() - e.min()), MIN_SPAN_M)
+    span_n = max(float(n.max() - n.min()), MIN_SPAN_M)
+    scale = min((width - 2 * pad) / span_e, (height - 2 * pad) / span_n)  # px per metre
+    return scale, (e.max() + e.min()) / 2, (n.max() + n.min()) / 2
+
+
+def close_svg(out: list[str], width: int, height: int, scale: float) -> str:
+    """A map's drawn parts with its scale bar and north arrow, closed: one ``<svg>`` string."""
+    return "".join([*out, _scale_bar(width, height, scale), _north(width), "</svg>"])
 
 
 def _scale_bar(width: int, height: int, scale: float) -> str:

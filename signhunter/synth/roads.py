@@ -186,21 +186,24 @@ def _pieces(env: Environment, length: float, rng: np.random.Generator):
                 yield ("cross", bool(rng.random() < env.stop_probability))
             total += 20.0
         elif env.name == "rural":
-            straight = float(rng.uniform(60.0, 250.0))
-            yield ("straight", straight)
-            radius = float(rng.uniform(90.0, 400.0))
-            angle = float(rng.uniform(15.0, 70.0)) * float(rng.choice([-1.0, 1.0]))
-            yield ("arc", radius, angle)
-            total += straight + radius * np.radians(abs(angle))
+            total += yield from _straight_then_arc(rng, (60.0, 250.0), (90.0, 400.0), (15.0, 70.0))
             if rng.random() < 0.3:  # a minor junction, often stop-controlled for us
                 yield ("cross", bool(rng.random() < env.stop_probability))
         else:
-            straight = float(rng.uniform(300.0, 900.0))
-            yield ("straight", straight)
-            radius = float(rng.uniform(900.0, 2500.0))
-            angle = float(rng.uniform(4.0, 15.0)) * float(rng.choice([-1.0, 1.0]))
-            yield ("arc", radius, angle)
-            total += straight + radius * np.radians(abs(angle))
+            total += yield from _straight_then_arc(
+                rng, (300.0, 900.0), (900.0, 2500.0), (4.0, 15.0)
+            )
+
+
+def _straight_then_arc(rng: np.random.Generator, straight_m, radius_m, angle_deg):
+    """Yield a straight and an arc (bending either way) drawn from the ``(low, high)`` ranges;
+    return their length in metres."""
+    straight = float(rng.uniform(*straight_m))
+    yield ("straight", straight)
+    radius = float(rng.uniform(*radius_m))
+    angle = float(rng.uniform(*angle_deg)) * float(rng.choice([-1.0, 1.0]))
+    yield ("arc", radius, angle)
+    return straight + radius * np.radians(abs(angle))
 
 
 def build_road(env: Environment, length: float, rng: np.random.Generator) -> Road:

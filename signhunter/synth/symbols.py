@@ -70,29 +70,21 @@ def _figure(pen: Pen, dx, dy, s, col):
     pen.line(t([(0.5, 0.3), (0.64, 0.4), (0.72, 0.5)]), 0.07 * s, col)
 
 
-@_symbol("arrow_right")
-def _arrow_right(sq: Pen, st: Pen, img, box, col, name: str) -> None:
-    st.poly(arrow_poly(0), col)
+def _polygon(name: str, pts, square: bool) -> None:
+    """Register symbol ``name``: one filled polygon ``pts`` of the unit square, drawn with the
+    square pen (``square``) or the one stretched to the box."""
+
+    def draw(sq: Pen, st: Pen, img, box, col, _name: str) -> None:
+        (sq if square else st).poly(pts, col)
+
+    _DRAW[name] = draw
 
 
-@_symbol("arrow_up")
-def _arrow_up(sq: Pen, st: Pen, img, box, col, name: str) -> None:
-    sq.poly(arrow_poly(90, x0=0.04, x1=0.96), col)
-
-
-@_symbol("arrow_up_right")
-def _arrow_up_right(sq: Pen, st: Pen, img, box, col, name: str) -> None:
-    sq.poly(arrow_poly(45), col)
-
-
-@_symbol("arrow_down_left")
-def _arrow_down_left(sq: Pen, st: Pen, img, box, col, name: str) -> None:
-    sq.poly(arrow_poly(225, shaft=0.13, head_w=0.36), col)
-
-
-@_symbol("arrow_double")
-def _arrow_double(sq: Pen, st: Pen, img, box, col, name: str) -> None:
-    st.poly(double_arrow_poly(), col)
+_polygon("arrow_right", arrow_poly(0), square=False)
+_polygon("arrow_up", arrow_poly(90, x0=0.04, x1=0.96), square=True)
+_polygon("arrow_up_right", arrow_poly(45), square=True)
+_polygon("arrow_down_left", arrow_poly(225, shaft=0.13, head_w=0.36), square=True)
+_polygon("arrow_double", double_arrow_poly(), square=False)
 
 
 @_symbol("arrow_turn_right")
@@ -100,20 +92,12 @@ def _arrow_turn_right(sq: Pen, st: Pen, img, box, col, name: str) -> None:
     sq.arrow_path([(0.35, 0.95), (0.35, 0.4), (0.85, 0.4)], 0.16, col, head=2.4)
 
 
-@_symbol("large_arrow")
-def _large_arrow(sq: Pen, st: Pen, img, box, col, name: str) -> None:
-    st.poly(arrow_poly(0, shaft=0.13, head_w=0.4, head_l=0.3, x0=0.06, x1=0.94), col)
-
-
-@_symbol("large_arrow_double")
-def _large_arrow_double(sq: Pen, st: Pen, img, box, col, name: str) -> None:
-    st.poly(double_arrow_poly(shaft=0.13, head_w=0.4, head_l=0.26), col)
-
-
-@_symbol("chevron")
-def _chevron(sq: Pen, st: Pen, img, box, col, name: str) -> None:
-    st.poly([(0.15, 0.08), (0.5, 0.08), (0.85, 0.5), (0.5, 0.92), (0.15, 0.92),
-             (0.5, 0.5)], col)  # fmt: skip
+_polygon(
+    "large_arrow", arrow_poly(0, shaft=0.13, head_w=0.4, head_l=0.3, x0=0.06, x1=0.94), square=False
+)
+_polygon("large_arrow_double", double_arrow_poly(shaft=0.13, head_w=0.4, head_l=0.26), square=False)
+_polygon("chevron", [(0.15, 0.08), (0.5, 0.08), (0.85, 0.5), (0.5, 0.92), (0.15, 0.92),
+                     (0.5, 0.5)], square=False)  # fmt: skip
 
 
 @_symbol("curve")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from typer.testing import CliRunner
 
-from signhunter.cli.app import build_app, summary_line
+from signhunter.cli.app import build_app, reflowed, summary_line
 
 
 def test_summary_line_is_the_first_sentence_on_one_line():
@@ -18,6 +18,23 @@ def test_summary_line_is_the_first_sentence_on_one_line():
         "Condense each track into one sign"
     )
     assert summary_line(None) == ""
+
+
+def test_reflowed_joins_hard_wraps_and_keeps_paragraphs_and_lists():
+    doc = (
+        "Score predicted signs.\n\n    Matching is one-to-one: the most pairs, then\n"
+        "    the least distance.\n\n    - first item\n      goes on\n    - second\n"
+        "        an indented example"
+    )
+    assert reflowed(doc) == (
+        "Score predicted signs.\n\nMatching is one-to-one: the most pairs, then the least "
+        "distance.\n\n- first item goes on\n- second\n    an indented example"
+    )
+
+
+def test_a_command_help_has_no_line_break_mid_sentence():
+    out = CliRunner().invoke(build_app(), ["evaluate", "--help"], env={"COLUMNS": "200"}).output
+    assert "the most pairs within the radius, then the least total Haversine distance" in out
 
 
 def _commands(app):

@@ -8,27 +8,14 @@ from pathlib import Path
 
 import detect_world as world_mod
 import pytest
+from cli_helpers import detect, train_detector, trained_detector
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
 
 runner = CliRunner()
-TINY = [
-    "--fpn-channels",
-    "16",
-    "--head-convs",
-    "1",
-    "--crop",
-    "64x64",
-    "--batch-size",
-    "1",
-    "--eval-frames",
-    "2",
-    "--threads",
-    "1",
-    "--block-frames",
-    "2",
-]
+# the box-only tests' detector: class-agnostic, the box-only set cut in blocks of 2 frames
+BOX_ONLY = ["--classes", "agnostic", "--eval-frames", "2", "--block-frames", "2"]
 
 
 def _gtsdb_copy(segment: Path, dest: Path) -> Path:
@@ -53,42 +40,12 @@ def data(tmp_path_factory):
     root = tmp_path_factory.mktemp("box_world")
     world_mod.write_world(root, n_segments=2, n_frames=4)
     real = _gtsdb_copy(root / "seg1", root.parent / (root.name + "_gtsdb") / "photos")
-    model = root.parent / (root.name + "_model")
-    res = runner.invoke(
-        build_app(),
-        [
-            "train",
-            "detector",
-            str(root),
-            "--out",
-            str(model),
-            "--steps",
-            "1",
-            "--classes",
-            "agnostic",
-            *TINY,
-        ],
-    )
-    assert res.exit_code == 0, res.output
+    model, _ = trained_detector(root, "--steps", "1", *BOX_ONLY)
     return root, real, model
 
 
 def _train(out, *extra):
-    return runner.invoke(
-        build_app(),
-        [
-            "train",
-            "detector",
-            *extra,
-            "--out",
-            str(out),
-            "--steps",
-            "2",
-            "--classes",
-            "agnostic",
-            *TINY,
-        ],
-    )
+    return train_detector(out, *extra, "--steps", "2", *BOX_ONLY)
 
 
 @pytest.mark.slow
@@ -164,22 +121,7 @@ def test_detect_boxes_only_then_evaluate_detector_and_unboxed(data, tmp_path):
         )
         assert res.exit_code == 0, res.output
     out = tmp_path / "d.parquet"
-    res = runner.invoke(
-        build_app(),
-        [
-            "detect",
-            str(real),
-            "-o",
-            str(out),
-            "--model",
-            str(model),
-            "--boxes-only",
-            "--score-threshold",
-            "0",
-            "--workers",
-            "0",
-        ],
-    )
+    res = detect(real, out, model, "--boxes-only", "--score-threshold", 0)
     assert res.exit_code == 0, res.output
     assert "boxes only: no offsets, no positions" in res.output
     df = read_table(out, "detections")

@@ -4,39 +4,20 @@ import json
 
 import detect_world as world_mod
 import pytest
+from cli_helpers import detect, trained_detector
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
 
 runner = CliRunner()
-TINY = [
-    "--fpn-channels",
-    "16",
-    "--head-convs",
-    "1",
-    "--crop",
-    "64x64",
-    "--steps",
-    "2",
-    "--batch-size",
-    "1",
-    "--eval-frames",
-    "2",
-    "--threads",
-    "1",
-]
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("cli_world")
     world_mod.write_world(root, n_segments=2, n_frames=3)
-    model = root.parent / (root.name + "_model")
-    result = runner.invoke(
-        build_app(), ["train", "detector", str(root), "--out", str(model), *TINY]
-    )
-    assert result.exit_code == 0, result.output
-    return root, model, result.output
+    model, output = trained_detector(root, "--steps", "2", "--eval-frames", "2")
+    return root, model, output
 
 
 def test_train_detector_writes_weights_config_and_the_command(trained):
@@ -53,21 +34,7 @@ def test_detect_then_evaluate_detector(trained, tmp_path):
 
     root, model, _ = trained
     out = tmp_path / "d.parquet"
-    result = runner.invoke(
-        build_app(),
-        [
-            "detect",
-            str(root),
-            "-o",
-            str(out),
-            "--model",
-            str(model),
-            "--score-threshold",
-            "0",
-            "--workers",
-            "0",
-        ],
-    )
+    result = detect(root, out, model, "--score-threshold", 0)
     assert result.exit_code == 0, result.output
     assert "6 frames" in result.output and "0 skipped images" in result.output
     df = read_table(out, "detections")
@@ -131,21 +98,16 @@ def _one_segment(trained, tmp_path):
     return survey, model
 
 
-def _detect(survey, model, out):
-    argv = ["detect", str(survey), "-o", str(out), "--model", str(model), "--workers", "0"]
-    return runner.invoke(build_app(), argv)
-
-
 def test_an_empty_segment_is_named_and_skipped(trained, tmp_path):
     survey, model = _one_segment(trained, tmp_path)
     (survey / "empty" / "Annotations").mkdir(parents=True)
     (survey / "empty" / "JPEGImages").mkdir()
     out = tmp_path / "d.parquet"
-    result = _detect(survey, model, out)
+    result = detect(survey, out, model)
     assert result.exit_code == 0, result.output
     assert "skipped segment" in result.output and "empty" in result.output
     assert "3 frames" in result.output and out.is_file()
-    only_empty = _detect(survey / "empty", model, out)
+    only_empty = detect(survey / "empty", out, model)
     assert only_empty.exit_code == 1 and "no usable frame" in only_empty.output
 
 
@@ -158,7 +120,7 @@ def test_a_zero_byte_image_is_named_and_counted(trained, tmp_path):
     first = sorted((survey / "seg0" / "JPEGImages").iterdir())[0]
     first.write_bytes(b"")
     out = tmp_path / "d.parquet"
-    result = _detect(survey, model, out)
+    result = detect(survey, out, model)
     assert result.exit_code == 0, result.output
     assert "2 frames" in result.output and "1 skipped images" in result.output
     assert f"skipped {first}: not an image" in result.output

@@ -35,16 +35,21 @@ def _detect(root, folder, out, *extra):
     return runner.invoke(build_app(), [*args, "--threads", "1", "--score-threshold", "0.2", *extra])
 
 
+def _export(folder, fmt):
+    """``signhunter export-model FOLDER --format FMT``, asserted to succeed: its output."""
+    result = runner.invoke(build_app(), ["export-model", str(folder), "--format", fmt])
+    assert result.exit_code == 0, result.output
+    return result.output
+
+
 def test_export_onnx_then_detect_with_it(tiny, tmp_path):
     pytest.importorskip("onnxruntime")
     pytest.importorskip("onnx")
-    from signhunter.detect.export_dense import sha256_of
+    from signhunter.modelio import sha256_of
     from signhunter.tables import read_table
 
     root, folder = tiny
-    result = runner.invoke(build_app(), ["export-model", str(folder), "--format", "onnx"])
-    assert result.exit_code == 0, result.output
-    assert "dense.onnx, dense.onnx.json" in result.output
+    assert "dense.onnx, dense.onnx.json" in _export(folder, "onnx")
     doc = json.loads((folder / "dense.onnx.json").read_text())
     assert doc["weights_sha256"] == sha256_of(folder / "model.safetensors")
     assert doc["format_version"] == 1 and doc["file"] == "dense.onnx"
@@ -64,8 +69,7 @@ def test_export_openvino_writes_the_ir_and_its_header(tiny, tmp_path):
     pytest.importorskip("openvino")
     pytest.importorskip("onnx")
     root, folder = tiny
-    result = runner.invoke(build_app(), ["export-model", str(folder), "--format", "openvino"])
-    assert result.exit_code == 0, result.output
+    _export(folder, "openvino")
     for name in ("dense.xml", "dense.bin", "dense.xml.json"):
         assert (folder / name).is_file(), name
     assert json.loads((folder / "dense.xml.json").read_text())["runtime_format"] == "openvino"

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+from cli_helpers import synth_world
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
@@ -7,24 +8,8 @@ from signhunter.cli.app import build_app
 
 def test_synth_writes_segments_and_a_summary(tmp_path):
     out = tmp_path / "w"
-    r = CliRunner().invoke(
-        build_app(),
-        [
-            "synth",
-            str(out),
-            "--segments",
-            "1",
-            "--frames",
-            "3",
-            "--seed",
-            "2",
-            "--size",
-            "320x180",
-            "--environment",
-            "rural",
-        ],
-    )
-    assert r.exit_code == 0, r.output
+    options = ["--segments", 1, "--frames", 3, "--seed", 2, "--size", "320x180"]
+    r = synth_world(out, *options, "--environment", "rural")
     assert "wrote 1 segment(s)" in r.output and "frames/s" in r.output
     assert len(list((out / "seg_000" / "JPEGImages").glob("*.jpg"))) == 3
     assert (out / "truth" / "signs.parquet").exists()

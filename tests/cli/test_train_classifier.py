@@ -4,26 +4,19 @@ import json
 
 import detect_world as world_mod
 import pytest
+from cli_helpers import trained_detector
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
 
 runner = CliRunner()
-TINY_DETECTOR = [
-    "--fpn-channels", "16", "--head-convs", "1", "--crop", "64x64", "--steps", "2",
-    "--batch-size", "1", "--eval-frames", "2", "--threads", "1", "--classes", "agnostic",
-]  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def world_and_detector(tmp_path_factory):
     root = tmp_path_factory.mktemp("clf_cli_world")
     world_mod.write_world(root, n_segments=3, n_frames=4)
-    model = root.parent / (root.name + "_model")
-    result = runner.invoke(
-        build_app(), ["train", "detector", str(root), "--out", str(model), *TINY_DETECTOR]
-    )
-    assert result.exit_code == 0, result.output
+    model, _ = trained_detector(root, "--steps", "2", "--eval-frames", "2", "--classes", "agnostic")
     return root, model
 
 

@@ -8,13 +8,12 @@ import shutil
 import detect_world as world_mod
 import numpy as np
 import pytest
+from cli_helpers import trained_detector
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
 
 runner = CliRunner()
-TINY = ["--fpn-channels", "16", "--head-convs", "1", "--crop", "64x64", "--steps", "1"]
-TINY += ["--batch-size", "1", "--eval-frames", "1", "--threads", "1"]
 DETECT = ["--score-threshold", "0", "--workers", "0", "--threads", "1"]
 
 
@@ -22,11 +21,7 @@ DETECT = ["--score-threshold", "0", "--workers", "0", "--threads", "1"]
 def world(tmp_path_factory):
     root = tmp_path_factory.mktemp("range_world")
     world_mod.write_world(root, n_segments=2, n_frames=3)
-    model = root.parent / (root.name + "_model")
-    result = runner.invoke(
-        build_app(), ["train", "detector", str(root), "--out", str(model), *TINY]
-    )
-    assert result.exit_code == 0, result.output
+    model, _ = trained_detector(root, "--steps", "1", "--eval-frames", "1")
     return root, model
 
 

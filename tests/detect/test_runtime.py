@@ -172,7 +172,7 @@ def test_openvino_gives_torchs_detections(shipped, onnx_runtime):
 
 
 def _fake_folder(tmp_path, weights=b"weights", header_sha=None, version=1):
-    from signhunter.detect.export_dense import sha256_of
+    from signhunter.modelio import sha256_of
 
     (tmp_path / "model.safetensors").write_bytes(weights)
     (tmp_path / "dense.onnx").write_bytes(b"graph")

@@ -46,10 +46,15 @@ def test_missing_files_are_named(tiny_model, tmp_path):
         load_model(tmp_path / "empty")
 
 
+def _saved_config(model, folder, provenance=None):
+    """``model`` saved into ``folder``: its config.json's path and document, to edit."""
+    save_model(model, folder, provenance)
+    path = folder / CONFIG_FILE
+    return path, json.loads(path.read_text())
+
+
 def test_another_format_version_is_refused(tiny_model, tmp_path):
-    save_model(tiny_model, tmp_path / "m")
-    path = tmp_path / "m" / CONFIG_FILE
-    doc = json.loads(path.read_text())
+    path, doc = _saved_config(tiny_model, tmp_path / "m")
     doc["format_version"] = 99
     path.write_text(json.dumps(doc))
     with pytest.raises(ModelError, match="model format version 99"):
@@ -63,9 +68,7 @@ def test_another_format_version_is_refused(tiny_model, tmp_path):
 
 def test_a_folder_in_the_first_format_still_loads(tiny_model, tmp_path):
     """Model folders written by an earlier signhunter (one format name per model) are read."""
-    save_model(tiny_model, tmp_path / "m", {"command": "x"})
-    path = tmp_path / "m" / CONFIG_FILE
-    doc = json.loads(path.read_text())
+    path, doc = _saved_config(tiny_model, tmp_path / "m", {"command": "x"})
     first = {k: doc[k] for k in ("config", "provenance", "signhunter_version")}
     path.write_text(json.dumps(first | {"format": "signhunter-gps-retinanet", "format_version": 1}))
     model, info = load_model(tmp_path / "m")
@@ -96,9 +99,7 @@ def test_pickle_files_are_never_loaded(tiny_model, tmp_path):
 
 
 def test_weights_of_another_shape_are_refused(tiny_model, tmp_path):
-    save_model(tiny_model, tmp_path / "m")
-    path = tmp_path / "m" / CONFIG_FILE
-    doc = json.loads(path.read_text())
+    path, doc = _saved_config(tiny_model, tmp_path / "m")
     doc["config"]["fpn_channels"] = 32
     path.write_text(json.dumps(doc))
     with pytest.raises(ModelError, match="weights do not fit the configured network"):

@@ -192,7 +192,7 @@ def test_an_export_of_another_version_is_one_line_through_the_engine(cluster, se
     import shutil
     from dataclasses import replace
 
-    from signhunter.detect.export_dense import sha256_of
+    from signhunter.modelio import sha256_of
 
     pytest.importorskip("onnxruntime")
     _, survey, model, _ = setup

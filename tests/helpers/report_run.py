@@ -60,12 +60,21 @@ class Run:
     distances: dict = field(default_factory=dict)
 
 
-def _camera(seg: str, frame: int) -> tuple[float, float, float]:
+def _frame(seg: str, frame: int) -> dict:
+    """A frame's columns as the detections and annotations tables carry them: segment, image,
+    frame and the camera pose (8 m a frame along the segment's heading)."""
     _, _, heading = ORIGINS[seg]
     step = 8.0 * frame
     east, north = (0.0, step) if heading == 0.0 else (step, 0.0)
     lat, lon = _at(seg, east, north)
-    return lat, lon, heading
+    return {
+        "segment": seg,
+        "image": f"JPEGImages/{frame:06d}.jpg",
+        "frame": frame,
+        "camera_lat": lat,
+        "camera_lon": lon,
+        "camera_heading": heading,
+    }
 
 
 def _summary(tp: int, fp: int, fn: int, errors: list[float]) -> dict:
@@ -130,17 +139,11 @@ def build_run(
             }
         )
         for k, f in enumerate(seen):
-            cam_lat, cam_lon, heading = _camera(seg, f)
             x1 = 100.0 + 120 * sid + 10 * k
             det_rows.append(
                 {
                     "detection_id": det_id,
-                    "segment": seg,
-                    "image": f"JPEGImages/{f:06d}.jpg",
-                    "frame": f,
-                    "camera_lat": cam_lat,
-                    "camera_lon": cam_lon,
-                    "camera_heading": heading,
+                    **_frame(seg, f),
                     "x1": x1,
                     "y1": 120.0,
                     "x2": x1 + 40,
@@ -159,15 +162,9 @@ def build_run(
         lat, lon = _at(seg, e, n)
         tx = 95.0 + 120 * (i + 1)  # beside the detections of its partner
         for f in (0, 1):
-            cam_lat, cam_lon, heading = _camera(seg, f)
             ann_rows.append(
                 {
-                    "segment": seg,
-                    "image": f"JPEGImages/{f:06d}.jpg",
-                    "frame": f,
-                    "camera_lat": cam_lat,
-                    "camera_lon": cam_lon,
-                    "camera_heading": heading,
+                    **_frame(seg, f),
                     "width": IMAGE_W,
                     "height": IMAGE_H,
                     "sign_id": tid,
