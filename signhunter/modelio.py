@@ -69,6 +69,30 @@ class ModelHeader:
         return value
 
 
+@dataclass(frozen=True)
+class NetworkInfo:
+    """What a network's model file says, read without its tensors: its folder, the checked
+    ``config`` and the file's :class:`ModelHeader` (the provenance, the version that wrote it)."""
+
+    path: str
+    config: object
+    header: ModelHeader
+
+    @property
+    def provenance(self) -> dict:
+        return self.header.provenance
+
+    @property
+    def signhunter_version(self) -> str:
+        return self.header.signhunter_version
+
+    @classmethod
+    def read(cls, folder: str | Path, file_name: str, kind: str, config_cls):
+        """The info of the model file ``folder / file_name`` (checked by :func:`read_config`)."""
+        config, header = read_config(Path(folder) / file_name, kind, config_cls)
+        return cls(str(folder), config, header)
+
+
 def header_doc(kind: str, body: dict, provenance: dict | None = None) -> dict:
     """The JSON document of a model: the header, then ``body``'s keys."""
     if kind not in KINDS:

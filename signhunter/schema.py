@@ -67,16 +67,25 @@ _STR, _I32, _I64, _F32, _F64, _BOOL = (
     pa.bool_(),
 )
 
+
+def _lat_lon(prefix: str = "", finite: bool = True, nullable: bool = False) -> tuple[Column, ...]:
+    """A position's two float64 columns: ``lat``, ``lon`` (or ``PREFIX_lat``, ``PREFIX_lon``)."""
+    return tuple(_c(f"{prefix}{leaf}", _F64, finite, nullable) for leaf in ("lat", "lon"))
+
+
+def _box(type_: pa.DataType = _F32) -> tuple[Column, ...]:
+    """A box's four finite columns: ``x1, y1, x2, y2`` (0-based pixel edges)."""
+    return tuple(_c(n, type_, True) for n in ("x1", "y1", "x2", "y2"))
+
+
 _FRAME_COLS = (
     _c("segment", _STR),
     _c("image", _STR),
     _c("frame", _I32),
     # null for a box-only frame (a photograph without GPS: COCO, YOLO, VOC, GTSDB sets)
-    _c("camera_lat", _F64, True, True),
-    _c("camera_lon", _F64, True, True),
+    *_lat_lon("camera_", nullable=True),
     _c("camera_heading", _F32, True, True),
 )
-_BOX_COLS = tuple(_c(n, _F32, True) for n in ("x1", "y1", "x2", "y2"))
 
 FRAMES = TableSchema("frames", _FRAME_COLS + (_c("width", _I32), _c("height", _I32)))
 
@@ -84,10 +93,9 @@ ANNOTATIONS = TableSchema(
     "annotations",
     FRAMES.columns
     + (_c("sign_id", _STR), _c("label", _STR))
-    + _BOX_COLS
+    + _box()
     + (
-        _c("lat", _F64, True, True),
-        _c("lon", _F64, True, True),
+        *_lat_lon(nullable=True),
         _c("side", _STR),
         _c("assembly", _BOOL),
     ),
@@ -97,15 +105,14 @@ DETECTIONS = TableSchema(
     "detections",
     (_c("detection_id", _I64),)
     + _FRAME_COLS
-    + _BOX_COLS
+    + _box()
     + (
         _c("label", _STR),
         _c("score", _F32, True),
         # null from `detect --boxes-only` (no camera pose): such a table cannot be tracked
         _c("forward_m", _F32, True, True),
         _c("left_m", _F32, True, True),
-        _c("lat", _F64, True, True),
-        _c("lon", _F64, True, True),
+        *_lat_lon(nullable=True),
     ),
 )
 
@@ -117,8 +124,7 @@ SIGNS = TableSchema(
         _c("sign_id", _I64),
         _c("segment", _STR),
         _c("label", _STR),
-        _c("lat", _F64, True),
-        _c("lon", _F64, True),
+        *_lat_lon(),
         _c("score", _F32, True),
         _c("n_detections", _I32),
         _c("first_frame", _I32),
@@ -136,12 +142,10 @@ MATCHES = TableSchema(
         _c("outcome", _STR),  # TP, FP or FN
         _c("pred_sign_id", _I64),
         _c("pred_label", _STR),
-        _c("pred_lat", _F64),
-        _c("pred_lon", _F64),
+        *_lat_lon("pred_", finite=False),
         _c("truth_sign_id", _STR),
         _c("truth_label", _STR),
-        _c("truth_lat", _F64),
-        _c("truth_lon", _F64),
+        *_lat_lon("truth_", finite=False),
         _c("distance_m", _F64),
     ),
 )
@@ -158,12 +162,9 @@ CHANGES = TableSchema(
         _c("new_sign_id", _I64),
         _c("old_label", _STR),
         _c("new_label", _STR),
-        _c("old_lat", _F64, True, True),
-        _c("old_lon", _F64, True, True),
-        _c("new_lat", _F64, True, True),
-        _c("new_lon", _F64, True, True),
-        _c("lat", _F64, True),  # where to map it: the new position, the old one when removed
-        _c("lon", _F64, True),
+        *_lat_lon("old_", nullable=True),
+        *_lat_lon("new_", nullable=True),
+        *_lat_lon(),  # where to map it: the new position, the old one when removed
         _c("distance_m", _F64, True, True),
         _c("d2", _F64, True, True),  # squared Mahalanobis distance of the two positions
     ),
@@ -178,8 +179,7 @@ TRUTH_SIGNS = TableSchema(
         _c("segment", _STR),
         _c("year", _I64),
         _c("label", _STR),
-        _c("lat", _F64, True),
-        _c("lon", _F64, True),
+        *_lat_lon(),
         _c("side", _STR),
         _c("post_id", _I64),
         _c("present", _BOOL),
@@ -193,11 +193,9 @@ TRUTH_POSES = TableSchema(
         _c("year", _I32),
         _c("frame", _I32),
         _c("image", _STR),
-        _c("true_lat", _F64, True),
-        _c("true_lon", _F64, True),
+        *_lat_lon("true_"),
         _c("true_heading", _F64, True),
-        _c("camera_lat", _F64, True),
-        _c("camera_lon", _F64, True),
+        *_lat_lon("camera_"),
         _c("camera_heading", _F64, True),
     ),
 )
@@ -222,12 +220,8 @@ TRUTH_ANNOTATIONS = TableSchema(
         _c("year", _I64),
         _c("sign_id", _STR),
         _c("label", _STR),
-        _c("x1", _F64, True),
-        _c("y1", _F64, True),
-        _c("x2", _F64, True),
-        _c("y2", _F64, True),
-        _c("lat", _F64, True, True),
-        _c("lon", _F64, True, True),
+        *_box(_F64),
+        *_lat_lon(nullable=True),
         _c("distance_m", _F64),
     ),
 )

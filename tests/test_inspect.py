@@ -3,6 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from arts_builders import sign
 
 from signhunter.geo import haversine_m
 from signhunter.inspect import frame_spacing, summarise
@@ -10,46 +11,28 @@ from signhunter.io import Problem, SegmentSource, Survey
 from signhunter.io.rows import annotations_frame, frames_frame
 
 
+def _frame(seg, i, lat, lon=13.2):
+    """The frame columns of frame ``i`` of segment ``seg`` (a 10 x 10 image)."""
+    return dict(
+        segment=seg,
+        image=f"{i}.jpg",
+        frame=i,
+        camera_lat=lat,
+        camera_lon=lon,
+        camera_heading=0.0,
+        width=10,
+        height=10,
+    )
+
+
 def _frames(seg, lats, lon=13.2, source="xml"):
-    return [
-        dict(
-            segment=seg,
-            image=f"{i}.jpg",
-            frame=i,
-            camera_lat=lat,
-            camera_lon=lon,
-            camera_heading=0.0,
-            width=10,
-            height=10,
-            heading_source=source,
-        )
-        for i, lat in enumerate(lats)
-    ]
+    return [dict(_frame(seg, i, lat, lon), heading_source=source) for i, lat in enumerate(lats)]
 
 
 def _ann(seg, sign_id, label, side_raw, assembly, frame=0):
     side = side_raw.lower() if side_raw.lower() in ("left", "right") else "unknown"
-    return dict(
-        segment=seg,
-        image=f"{frame}.jpg",
-        frame=frame,
-        camera_lat=55.0,
-        camera_lon=13.2,
-        camera_heading=0.0,
-        width=10,
-        height=10,
-        sign_id=sign_id,
-        label=label,
-        x1=0.0,
-        y1=0.0,
-        x2=1.0,
-        y2=1.0,
-        lat=55.0,
-        lon=13.2,
-        side=side,
-        side_raw=side_raw,
-        assembly=assembly,
-    )
+    obj = sign(sign_id, label, (0.0, 0.0, 1.0, 1.0), 55.0, 13.2, side, assembly)
+    return dict(_frame(seg, frame, 55.0), **obj, side_raw=side_raw)
 
 
 def _survey():

@@ -9,6 +9,7 @@ import typer
 
 from signhunter.changes.config import CHANGE_TYPES, UNSURVEYED, ChangesConfig
 from signhunter.cli.common import handle_errors, stderr_console
+from signhunter.cli.options import metrics_output_option, table_output_option
 from signhunter.evaluate.config import DEFAULT_RADIUS_M
 
 _D = ChangesConfig()
@@ -27,12 +28,7 @@ def changes_command(
     new: str = typer.Argument(
         ..., help="The newer survey's signs table (Parquet), or its run folder."
     ),
-    output: str | None = typer.Option(
-        None,
-        "-o",
-        "--output",
-        help="Where to write the changes table; standard output when it is piped.",
-    ),
+    output: str | None = table_output_option("changes"),
     level: float = typer.Option(
         _D.level,
         "--level",
@@ -166,9 +162,7 @@ def evaluate_changes_command(
         "--radius",
         help="A predicted sign matches a truth sign of its year within this many metres.",
     ),
-    output: str | None = typer.Option(
-        None, "-o", "--output", help="metrics JSON; standard output when piped."
-    ),
+    output: str | None = metrics_output_option(),
 ) -> None:
     """Score a changes table against the truth of a synthetic world: precision and recall per
     change type.

@@ -5,7 +5,12 @@ from __future__ import annotations
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
-from signhunter.cli.options import condense_method_option, sign_filter_option, stdin_table_argument
+from signhunter.cli.options import (
+    condense_method_option,
+    sign_filter_option,
+    stdin_table_argument,
+    table_output_option,
+)
 from signhunter.condense.config import CondenseConfig
 
 _D = CondenseConfig()  # the defaults, declared once in the config
@@ -18,12 +23,7 @@ def register(app: typer.Typer) -> None:
 @handle_errors
 def condense_command(
     tracks: str = stdin_table_argument("tracks"),
-    output: str | None = typer.Option(
-        None,
-        "-o",
-        "--output",
-        help="Where to write the signs table; standard output when it is piped.",
-    ),
+    output: str | None = table_output_option("signs"),
     method: str = condense_method_option(_D.method, "--method", "-m"),
     d0: float = typer.Option(
         _D.weight_d0_m, "--d0", help="Distance scale (m) of the weights: score / (1 + r/d0)^2."

@@ -11,6 +11,7 @@ import typer
 from signhunter.cli.common import handle_errors, progress, set_torch_threads, stderr_console
 from signhunter.cli.options import (
     camera_option,
+    detect_config,
     detector_option,
     device_option,
     engine_config,
@@ -106,20 +107,20 @@ def detect_command(
 
     console = stderr_console()
     out = resolve_output(output, "detections")
-    config = DetectConfig(
-        score_threshold=score_threshold,
-        transform=transform,
-        offsets=offsets,
+    config = detect_config(
+        score_threshold,
+        transform,
+        offsets,
+        workers,
+        device,
+        threads,
+        runtime,
+        camera,
+        hfov,
         batch_size=batch_size,
-        num_workers=workers,
         chunk_frames=chunk,
-        device=device,
-        threads=threads,
         boxes_only=boxes_only,
-        runtime=runtime,
-        camera_file=None if camera is None else str(camera),
-        hfov_deg=hfov,
-    ).validate()
+    )
     runner = make_engine(engine_config(engine, address, actors, actor_device, actor_threads))
     if camera is not None:
         from signhunter.detect.camera import read_camera_file

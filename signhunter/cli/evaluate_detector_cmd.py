@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console
-from signhunter.cli.options import required_argument
+from signhunter.cli.options import metrics_output_option, required_argument
 
 
 def register(app: typer.Typer) -> None:
@@ -23,9 +23,7 @@ def evaluate_detector_command(
         help="The segments with their annotations (truth): ARTS v2 / synthetic, or box-only "
         "sets (GTSDB, COCO, YOLO, VOC).",
     ),
-    output: str | None = typer.Option(
-        None, "-o", "--output", help="metrics JSON; standard output when piped."
-    ),
+    output: str | None = metrics_output_option(),
     cut: float | None = typer.Option(
         None,
         "--cut",

@@ -74,11 +74,35 @@ def required_argument(help: str):
     return typer.Argument(..., help=help, show_default=False)
 
 
+def out_option(help: str):
+    """A trainer's ``--out``: where the model it trains goes (``[required]``)."""
+    return typer.Option(..., "--out", help=help)
+
+
 def stdin_table_argument(table: str):
     """The input table of a pipeline stage: a Parquet file, or standard input by default."""
     return typer.Argument(
         "-", help=f"The {table} table (Parquet); '-' or nothing reads standard input."
     )
+
+
+def table_output_option(table: str):
+    """``-o/--output`` of a command writing one table (standard output when piped)."""
+    return typer.Option(
+        None,
+        "-o",
+        "--output",
+        help=f"Where to write the {table} table; standard output when it is piped.",
+    )
+
+
+def metrics_output_option():
+    """``-o/--output`` of a command scoring a table: its metrics JSON."""
+    return typer.Option(None, "-o", "--output", help="metrics JSON; standard output when piped.")
+
+
+def similarity_model_option(*flags: str):
+    return typer.Option(None, *flags, help="Similarity model folder (default: the shipped one).")
 
 
 def _fail(message) -> None:
@@ -252,6 +276,27 @@ def runtime_option(default: str):
         "need the package's optional runtime extra; the export of signhunter export-model, "
         "else one made once into the cache).",
     )
+
+
+def detect_config(
+    score_threshold, transform, offsets, workers, device, threads, runtime, camera, hfov, **more
+):
+    """The checked :class:`~signhunter.detect.config.DetectConfig` of the options above, as
+    ``detect`` and ``run`` take them (``more``: the fields of ``detect``'s own options)."""
+    from signhunter.detect.config import DetectConfig
+
+    return DetectConfig(
+        score_threshold=score_threshold,
+        transform=transform,
+        offsets=offsets,
+        num_workers=workers,
+        device=device,
+        threads=threads,
+        runtime=runtime,
+        camera_file=None if camera is None else str(camera),
+        hfov_deg=hfov,
+        **more,
+    ).validate()
 
 
 # ------------------------------------------------------------- the engine (detect and run)

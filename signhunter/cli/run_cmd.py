@@ -11,6 +11,7 @@ from signhunter.cli.common import handle_errors, progress, set_torch_threads, st
 from signhunter.cli.options import (
     camera_option,
     condense_method_option,
+    detect_config,
     detector_option,
     device_option,
     engine_config,
@@ -26,6 +27,7 @@ from signhunter.cli.options import (
     score_threshold_option,
     segment_paths_argument,
     sign_filter_option,
+    similarity_model_option,
     threads_option,
     time_offset_option,
     track_option,
@@ -50,9 +52,7 @@ def run_command(
         ..., "-o", "--output", help="Run folder to write (created if missing).", show_default=False
     ),
     model: Path | None = detector_option(),
-    similarity: Path | None = typer.Option(
-        None, "--similarity-model", help="Similarity model folder (default: the shipped one)."
-    ),
+    similarity: Path | None = similarity_model_option("--similarity-model"),
     tracker: str = tracker_option(_D.track.method, "--tracker"),
     method: str = condense_method_option(_D.condense.method, "--method"),
     sign_filter: str = sign_filter_option(
@@ -96,18 +96,9 @@ def run_command(
     from signhunter.pipeline import run_pipeline
 
     config = RunConfig(
-        detect=replace(
-            _D.detect,
-            score_threshold=score_threshold,
-            transform=transform,
-            offsets=offsets,
-            num_workers=workers,
-            device=device,
-            threads=threads,
-            runtime=runtime,
-            camera_file=None if camera is None else str(camera),
-            hfov_deg=hfov,
-        ).validate(),
+        detect=detect_config(
+            score_threshold, transform, offsets, workers, device, threads, runtime, camera, hfov
+        ),
         track=replace(
             _D.track, method=tracker, model_dir=None if similarity is None else str(similarity)
         ),

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
-from signhunter.cli.options import tracker_option
+from signhunter.cli.options import similarity_model_option, tracker_option
 from signhunter.track.config import TrackConfig
 
 _D = TrackConfig()
@@ -29,9 +29,7 @@ def register(app: typer.Typer) -> None:
             help="Folder holding the segments' images (when the metadata does not say).",
         ),
         method: str = tracker_option(_D.method, "--method"),
-        model: Path | None = typer.Option(
-            None, "--model", help="Similarity model folder (default: the shipped one)."
-        ),
+        model: Path | None = similarity_model_option("--model"),
         cutoff: float = typer.Option(
             _D.cutoff, "--cutoff", help="Pairs costing more are split (paper: 0.7)."
         ),

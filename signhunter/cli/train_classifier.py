@@ -16,7 +16,7 @@ from signhunter.cli.common import (
     stderr_console,
     training_command,
 )
-from signhunter.cli.options import required_argument, threads_option
+from signhunter.cli.options import out_option, required_argument, threads_option
 from signhunter.detect.config import ClassifierConfig, ClassifierTrainConfig
 
 _C = ClassifierConfig()
@@ -58,9 +58,7 @@ def train_classifier_command(
     paths: list[Path] = required_argument(
         "Training segments (ARTS v2 / synthetic): the detector's."
     ),
-    out: Path = typer.Option(
-        ..., "--out", help="The class-agnostic detector's model folder (the classifier goes in)."
-    ),
+    out: Path = out_option("The class-agnostic detector's model folder (the classifier goes in)."),
     epochs: int = typer.Option(_T.epochs, "--epochs", help="Passes over the training crops."),
     crop_px: int = typer.Option(_C.crop_px, "--crop-px", help="Crop side the classifier sees."),
     batch_size: int = typer.Option(_T.batch_size, "--batch-size", help="Crops a step."),

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console, training_command
-from signhunter.cli.options import required_argument
+from signhunter.cli.options import out_option, required_argument
 from signhunter.condense.config import CondenseConfig
 
 _D = CondenseConfig()
@@ -23,7 +23,7 @@ def train_confidence_command(
         "Tracks tables (from `signhunter track`) of annotated segments no other model "
         "was trained on."
     ),
-    out: Path = typer.Option(..., "--out", help="Where to write the model (JSON)."),
+    out: Path = out_option("Where to write the model (JSON)."),
     truth: list[Path] = typer.Option(
         [],
         "--truth",

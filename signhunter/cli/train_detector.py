@@ -15,7 +15,13 @@ from signhunter.cli.common import (
     stderr_console,
     training_command,
 )
-from signhunter.cli.options import device_option, required_argument, threads_option
+from signhunter.cli.options import (
+    device_option,
+    out_option,
+    required_argument,
+    threads_option,
+    workers_option,
+)
 from signhunter.detect.config import DetectorConfig, TrainConfig
 
 _M = DetectorConfig()
@@ -84,7 +90,7 @@ def train_detector_command(
     block_frames: int = typer.Option(
         _T.block_frames, "--block-frames", help="Box-only sets are split in blocks of this many."
     ),
-    out: Path = typer.Option(..., "--out", help="Model folder to write (and resume from)."),
+    out: Path = out_option("Model folder to write (and resume from)."),
     preset: str = typer.Option(
         "default",
         "--preset",
@@ -127,7 +133,7 @@ def train_detector_command(
     checkpoint_every: int = typer.Option(
         _T.checkpoint_every, "--checkpoint-every", help="Steps between checkpoints."
     ),
-    workers: int = typer.Option(_T.num_workers, "--workers", help="Image-decoding processes."),
+    workers: int = workers_option(_T.num_workers),
     device: str = device_option(_T.device),
     threads: int = threads_option(_T.threads),
     seed: int = typer.Option(_T.seed, "--seed", help="Seed of the split, views and weights."),

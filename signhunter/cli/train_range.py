@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console, training_command
-from signhunter.cli.options import required_argument
+from signhunter.cli.options import out_option, required_argument
 from signhunter.detect.ranging import RangeConfig
 
 _R = RangeConfig()
@@ -23,9 +23,7 @@ def train_range_command(
     paths: list[Path] = required_argument(
         "Annotated segments (ARTS v2 / synthetic) whose true sign positions fit K and f."
     ),
-    out: Path = typer.Option(
-        ..., "--out", help="The detector's model folder (range.json goes in)."
-    ),
+    out: Path = out_option("The detector's model folder (range.json goes in)."),
     detections: Path | None = typer.Option(
         None,
         "--detections",

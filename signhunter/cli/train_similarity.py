@@ -10,7 +10,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
-from signhunter.cli.options import threads_option
+from signhunter.cli.options import out_option, required_argument, threads_option
 from signhunter.track.config import SimilarityTrainConfig
 
 _D = SimilarityTrainConfig()
@@ -20,8 +20,8 @@ def register_train(train_app: typer.Typer) -> None:
     @train_app.command("similarity")
     @handle_errors
     def train_similarity_command(
-        paths: list[Path] = typer.Argument(..., help="Annotated segments (ARTS v2 / synthetic)."),
-        out: Path = typer.Option(..., "--out", help="Model folder to write."),
+        paths: list[Path] = required_argument("Annotated segments (ARTS v2 / synthetic)."),
+        out: Path = out_option("Model folder to write."),
         detector: Path | None = typer.Option(
             None,
             "--detector",

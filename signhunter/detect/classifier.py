@@ -16,7 +16,7 @@ raises :class:`ModelError` with one line naming the file.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +25,7 @@ from torch import nn
 
 from signhunter.detect.config import ClassifierConfig
 from signhunter.errors import ConfigError
-from signhunter.modelio import load_weights, read_config, write_header, write_weights
+from signhunter.modelio import NetworkInfo, load_weights, write_header, write_weights
 
 __all__ = [
     "ClassifierConfig",
@@ -216,13 +216,8 @@ def background_index(classes) -> int | None:
 
 
 @dataclass(frozen=True)
-class ClassifierInfo:
-    """What ``classifier.json`` says."""
-
-    path: str
-    config: ClassifierConfig
-    provenance: dict = field(default_factory=dict)
-    signhunter_version: str = ""
+class ClassifierInfo(NetworkInfo):
+    """What ``classifier.json`` says (``config``: its :class:`ClassifierConfig`)."""
 
 
 def has_classifier(model_dir: str | Path) -> bool:
@@ -241,8 +236,7 @@ def save_classifier(model: CropClassifier, out_dir: str | Path, provenance: dict
 
 def read_classifier_info(model_dir: str | Path) -> ClassifierInfo:
     """The checked ``classifier.json`` of a model folder (no tensors loaded)."""
-    config, header = read_config(Path(model_dir) / CONFIG_FILE, KIND, ClassifierConfig)
-    return ClassifierInfo(str(model_dir), config, header.provenance, header.signhunter_version)
+    return ClassifierInfo.read(model_dir, CONFIG_FILE, KIND, ClassifierConfig)
 
 
 def load_classifier(model_dir: str | Path, device: str = "cpu"):

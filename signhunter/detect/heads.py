@@ -29,6 +29,7 @@ from torchvision.models.detection.retinanet import (
 from torchvision.ops import misc as misc_nn_ops
 
 from signhunter.detect.backbones import groups
+from signhunter.detect.config import DetectorConfig
 from signhunter.detect.loss import classification_loss
 
 COORD_CHANNELS = 2
@@ -158,32 +159,23 @@ class GPSHead(nn.Module):
 
 
 class GPSRetinaNetHead(nn.Module):
-    """RetinaNetHead plus the GPS subnet. Input: pyramid levels with the 2 coordinate channels
-    appended (backbones.CoordPyramid); classification and box subnets see the features only."""
+    """RetinaNetHead plus the GPS subnet, as a :class:`DetectorConfig` sets them (``channels``:
+    the backbone's). Input: pyramid levels with the 2 coordinate channels appended
+    (backbones.CoordPyramid); classification and box subnets see the features only."""
 
-    def __init__(
-        self,
-        channels,
-        num_anchors,
-        num_classes,
-        depth=4,
-        norm="group",
-        loss="fle",
-        gamma=2.0,
-        alpha=0.25,
-        box_loss="smooth_l1",
-        gps_scale=20.0,
-        gps_weight=1.0,
-        coords=True,
-    ):
+    def __init__(self, channels: int, config: DetectorConfig):
         super().__init__()
         self.channels = channels
+        anchors, depth, norm = config.num_anchors, config.head_convs, config.head_norm
+        loss = (config.loss, config.focal_gamma, config.focal_alpha)
         self.classification_head = ClassificationHead(
-            channels, num_anchors, num_classes, depth, norm, loss, gamma, alpha
+            channels, anchors, len(config.classes), depth, norm, *loss
         )
-        self.regression_head = BoxHead(channels, num_anchors, depth, norm, box_loss)
-        self.gps_head = GPSHead(channels, num_anchors, depth, norm, gps_scale, coords)
-        self.gps_weight = float(gps_weight)
+        self.regression_head = BoxHead(channels, anchors, depth, norm, config.box_loss)
+        self.gps_head = GPSHead(
+            channels, anchors, depth, norm, config.gps_scale, config.coord_channels
+        )
+        self.gps_weight = float(config.gps_weight)
         if depth == 0:  # no shared tower: keep the prior of the classification bias
             nn.init.constant_(
                 self.classification_head.cls_logits.bias, -math.log((1 - 0.01) / 0.01)

@@ -102,20 +102,7 @@ class GPSRetinaNet(RetinaNet):
         self.config = config
         backbone = build_backbone(config)
         anchors = anchor_generator(config)
-        head = GPSRetinaNetHead(
-            backbone.out_channels,
-            config.num_anchors,
-            len(config.classes),
-            depth=config.head_convs,
-            norm=config.head_norm,
-            loss=config.loss,
-            gamma=config.focal_gamma,
-            alpha=config.focal_alpha,
-            box_loss=config.box_loss,
-            gps_scale=config.gps_scale,
-            gps_weight=config.gps_weight,
-            coords=config.coord_channels,
-        )
+        head = GPSRetinaNetHead(backbone.out_channels, config)
         super().__init__(
             backbone,
             len(config.classes),

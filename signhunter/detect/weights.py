@@ -15,16 +15,16 @@ of everything in a folder that decides the detections (the run key, the tables'
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from signhunter.detect.config import AGNOSTIC, DetectorConfig
 from signhunter.errors import ModelError
 from signhunter.modelio import (
+    NetworkInfo,
     is_pickle_name,
     load_weights,
     pickle_message,
-    read_config,
     refuse_pickles,
     sha256_of,
     write_header,
@@ -37,13 +37,9 @@ CONFIG_FILE = "config.json"
 
 
 @dataclass(frozen=True)
-class ModelInfo:
-    """What a model folder says about itself."""
+class ModelInfo(NetworkInfo):
+    """What a model folder says about itself (``config``: its :class:`DetectorConfig`)."""
 
-    path: str
-    config: DetectorConfig
-    provenance: dict = field(default_factory=dict)
-    signhunter_version: str = ""
     classifier: object | None = None  # classifier.ClassifierInfo of an agnostic detector's folder
     range_model: object | None = None  # ranging.RangeModel when the folder holds range.json
 
@@ -87,8 +83,7 @@ def read_info(model_dir: str | Path) -> ModelInfo:
     refuse_pickles(path, WEIGHTS_FILE)
     if not (path / WEIGHTS_FILE).is_file():
         raise ModelError(f"missing {WEIGHTS_FILE}", path)
-    config, header = read_config(path / CONFIG_FILE, KIND, DetectorConfig)
-    return ModelInfo(str(path), config, header.provenance, header.signhunter_version)
+    return ModelInfo.read(path, CONFIG_FILE, KIND, DetectorConfig)
 
 
 def model_fingerprint(model_dir: str | Path | None = None) -> str:

@@ -24,7 +24,7 @@ from signhunter.changes.config import CHANGE_TYPES, UNSURVEYED
 from signhunter.errors import InputError
 from signhunter.geo import local_en
 from signhunter.report.figures import FONT
-from signhunter.report.map import close_svg, fit_view
+from signhunter.report.map import close_svg, fit_view, svg_circle
 
 CHANGE_COLOURS = {
     "unchanged": "#9a9a9a",
@@ -82,16 +82,14 @@ def changes_svg(changes: pd.DataFrame, width: int = 960, height: int = 600) -> s
     for r in rows.itertuples(index=False):
         c, kind = CHANGE_COLOURS.get(str(r.change), "#555"), escape(str(r.change))
         t = f"<title>{escape(_title(r))}</title>"
+        x, y = xy(r.lat, r.lon)  # the table's map position: the old one of a removed sign
         if r.change == "removed":
-            x, y = xy(r.old_lat, r.old_lon)
             out.append(
                 f'<g class="change {kind}"><circle cx="{x:.1f}" cy="{y:.1f}" r="6" fill="none" '
                 f'stroke="{c}" stroke-width="2"/><path d="M{x - 4:.1f},{y - 4:.1f} l8,8 '
                 f'M{x - 4:.1f},{y + 4:.1f} l8,-8" stroke="{c}" stroke-width="2"/>{t}</g>'
             )
-            continue
-        x, y = xy(r.lat, r.lon)
-        if r.change == "moved":
+        elif r.change == "moved":
             x0, y0 = xy(r.old_lat, r.old_lon)
             out.append(
                 f'<g class="change {kind}"><line x1="{x0:.1f}" y1="{y0:.1f}" x2="{x:.1f}" '
@@ -106,10 +104,7 @@ def changes_svg(changes: pd.DataFrame, width: int = 960, height: int = 600) -> s
             )
         else:
             radius = 3.0 if r.change == "unchanged" else 5.0
-            out.append(
-                f'<circle class="change {kind}" cx="{x:.1f}" cy="{y:.1f}" r="{radius}" '
-                f'fill="{c}" stroke="#fff" stroke-width="0.8">{t}</circle>'
-            )
+            out.append(svg_circle(f"change {r.change}", x, y, radius, c, "#fff", 0.8, _title(r)))
     return close_svg(out, width, height, scale)
 
 

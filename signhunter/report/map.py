@@ -179,19 +179,13 @@ def map_svg(points: MapPoints, width: int = 960, height: int = 600, title: str =
     if not points.truth.empty:
         x, y = xy(points.truth["lat"], points.truth["lon"])
         for a, b, o, t in zip(x, y, points.truth["outcome"], points.truth["title"], strict=True):
-            out.append(
-                f'<circle class="truth {escape(o)}" cx="{a:.1f}" cy="{b:.1f}" r="6" '
-                f'fill="none" stroke="{COLOURS.get(o, "#555")}" stroke-width="2">'
-                f"<title>{escape(t)}</title></circle>"
-            )
+            ring = COLOURS.get(o, "#555")
+            out.append(svg_circle(f"truth {o}", a, b, 6, "none", ring, 2, t))
     if not points.pred.empty:
         x, y = xy(points.pred["lat"], points.pred["lon"])
         for a, b, o, t in zip(x, y, points.pred["outcome"], points.pred["title"], strict=True):
-            out.append(
-                f'<circle class="pred {escape(o)}" cx="{a:.1f}" cy="{b:.1f}" r="3.5" '
-                f'fill="{COLOURS.get(o, COLOURS["unknown"])}" stroke="#fff" '
-                f'stroke-width="0.8"><title>{escape(t)}</title></circle>'
-            )
+            dot = COLOURS.get(o, COLOURS["unknown"])
+            out.append(svg_circle(f"pred {o}", a, b, 3.5, dot, "#fff", 0.8, t))
     for la, lo, name in points.names:
         x, y = xy(la, lo)
         out.append(
@@ -199,6 +193,14 @@ def map_svg(points: MapPoints, width: int = 960, height: int = 600, title: str =
             f'text-anchor="middle" fill="#555">{escape(name)}</text>'
         )
     return close_svg(out, width, height, scale)
+
+
+def svg_circle(cls: str, x, y, r, fill: str, stroke: str, stroke_width, title: str) -> str:
+    """One mark of a map: a ``<circle>`` of class ``cls`` whose hover text is ``title``."""
+    return (
+        f'<circle class="{escape(cls)}" cx="{x:.1f}" cy="{y:.1f}" r="{r}" fill="{fill}" '
+        f'stroke="{stroke}" stroke-width="{stroke_width}"><title>{escape(title)}</title></circle>'
+    )
 
 
 def fit_view(e, n, width: int, height: int, pad: int = 24):

@@ -1,50 +1,21 @@
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import pytest
-from PIL import Image
+from arts_builders import lund_dir, sign, write_arts_frame
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
-from signhunter.io.arts_xml import annotation_xml
 from signhunter.tables import read_table
 
-# shared/ lies beside the repository (in CI too); /work/shared where this checkout moved
-_CANDIDATES = (
-    Path(__file__).resolve().parents[2].parent / "shared" / "data" / "opensfm-lund",
-    Path("/work/shared/data/opensfm-lund"),
-)
-LUND = next((p for p in _CANDIDATES if p.is_dir()), _CANDIDATES[0])
-
-
-def _jpeg() -> bytes:
-    buf = io.BytesIO()
-    Image.new("RGB", (64, 48), (0, 90, 200)).save(buf, "JPEG")
-    return buf.getvalue()
+LUND = lund_dir()
 
 
 def _segment(seg: Path, n: int = 3) -> None:
-    (seg / "Annotations").mkdir(parents=True)
-    (seg / "JPEGImages").mkdir()
     for i in range(n):
-        obj = dict(
-            sign_id=f"{i % 2}_D1-1_44.1_-73.2",
-            label="D1-1",
-            x1=2,
-            y1=3,
-            x2=20,
-            y2=30,
-            lat=44.1,
-            lon=-73.2,
-            side="Right",
-            assembly=True,
-        )
-        (seg / "Annotations" / f"{i}.xml").write_bytes(
-            annotation_xml(f"{i}.jpg", 64, 48, 44.1 + i * 1e-4, -73.2, 0.0, [obj])
-        )
-        (seg / "JPEGImages" / f"{i}.jpg").write_bytes(_jpeg())
+        obj = sign(f"{i % 2}_D1-1_44.1_-73.2", "D1-1", (2, 3, 20, 30), 44.1, -73.2, "Right", True)
+        write_arts_frame(seg, str(i), lat=44.1 + i * 1e-4, heading=0.0, objects=[obj])
 
 
 def _run(*args):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from arts_builders import sign
 
 from signhunter.geo import local_en_inverse
 
@@ -99,16 +100,15 @@ def make_scene(
                     camera_heading=float(heading[f] % 360),
                     width=width,
                     height=height,
-                    sign_id=sg["sign_id"],
-                    label=sg["label"],
-                    x1=x1,
-                    y1=y1,
-                    x2=x2,
-                    y2=y2,
-                    lat=float(lat),
-                    lon=float(lon),
-                    side=sg["side"],
-                    assembly=sg["assembly"],
+                    **sign(
+                        sg["sign_id"],
+                        sg["label"],
+                        (x1, y1, x2, y2),
+                        float(lat),
+                        float(lon),
+                        sg["side"],
+                        sg["assembly"],
+                    ),
                 )
             )
         images[(segment, f"JPEGImages/{f:06d}.jpg")] = img

@@ -2,27 +2,13 @@
 
 from __future__ import annotations
 
-import io
 from fractions import Fraction
 from pathlib import Path
 
 import pytest
+from arts_builders import H, W, jpeg_bytes, lund_dir, sign, write_arts_frame
 from PIL import Image
 from PIL.TiffImagePlugin import IFDRational
-
-from signhunter.io.arts_xml import annotation_xml
-
-W, H = 64, 48
-
-
-def jpeg_bytes(width: int = W, height: int = H, colour=(200, 30, 30), exif=None) -> bytes:
-    buf = io.BytesIO()
-    im = Image.new("RGB", (width, height), colour)
-    if exif is None:
-        im.save(buf, "JPEG", quality=90)
-    else:
-        im.save(buf, "JPEG", quality=90, exif=exif)
-    return buf.getvalue()
 
 
 def _dms(value: float) -> tuple:
@@ -65,59 +51,6 @@ def write_photo(folder: Path, name: str, **exif_kw) -> Path:
     return p
 
 
-def sign(
-    sign_id="R1-1_44.1_-73.2",
-    label="R1-1",
-    box=(10, 5, 30, 25),
-    lat=44.1001,
-    lon=-73.2001,
-    side="right",
-    assembly=False,
-) -> dict:
-    x1, y1, x2, y2 = box
-    return dict(
-        sign_id=sign_id,
-        label=label,
-        x1=x1,
-        y1=y1,
-        x2=x2,
-        y2=y2,
-        lat=lat,
-        lon=lon,
-        side=side,
-        assembly=assembly,
-    )
-
-
-def write_arts_frame(
-    seg: Path,
-    stem: str,
-    lat=44.1,
-    lon=-73.2,
-    heading=90.0,
-    objects=(),
-    xml: bytes | str | None = None,
-    image: bytes | None | bool = True,
-) -> None:
-    """One frame of an ARTS segment: Annotations/stem.xml and JPEGImages/stem.jpg.
-
-    ``xml``: raw document text instead of the writer's; ``image``: bytes to write, True for a
-    valid JPEG, False/None for no image.
-    """
-    (seg / "Annotations").mkdir(parents=True, exist_ok=True)
-    (seg / "JPEGImages").mkdir(parents=True, exist_ok=True)
-    if xml is None:
-        xml = annotation_xml(f"{stem}.jpg", W, H, lat, lon, heading, list(objects))
-    if xml is not False:
-        (seg / "Annotations" / f"{stem}.xml").write_bytes(
-            xml.encode() if isinstance(xml, str) else xml
-        )
-    if image is True:
-        image = jpeg_bytes()
-    if image:
-        (seg / "JPEGImages" / f"{stem}.jpg").write_bytes(image)
-
-
 def write_arts_track(seg: Path, n: int, lat0=44.1, lon0=-73.2, step_deg=0.0001, objects=None):
     """``n`` frames heading north in a straight line, stems 000000.."""
     for i in range(n):
@@ -146,12 +79,9 @@ def mk() -> type[Builders]:
     return Builders
 
 
-LUND = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "opensfm-lund"
-
-
 @pytest.fixture
 def lund() -> Path:
-    for candidate in (LUND, Path("/work/shared/data/opensfm-lund")):
-        if candidate.is_dir():
-            return candidate
-    pytest.skip("the opensfm-lund images are not here")
+    path = lund_dir()
+    if not path.is_dir():
+        pytest.skip("the opensfm-lund images are not here")
+    return path

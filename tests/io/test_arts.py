@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from arts_builders import sign
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -489,21 +490,8 @@ def test_xml_round_trip_is_exact(frame):
     )
     assert (ann.camera_lat, ann.camera_lon) == (frame["camera_lat"], frame["camera_lon"])
     assert np.float32(ann.camera_heading) == np.float32(frame["camera_heading"])
-    got = [
-        dict(
-            sign_id=o.sign_id,
-            label=o.label,
-            x1=o.x1,
-            y1=o.y1,
-            x2=o.x2,
-            y2=o.y2,
-            lat=o.lat,
-            lon=o.lon,
-            side=o.side,
-            assembly=o.assembly,
-        )
-        for o in ann.objects
-    ]
+    keys = sign().keys()  # the fields a sign is written with
+    got = [{k: getattr(o, k) for k in keys} for o in ann.objects]
     assert got == frame["objects"]
     assert all(math.isfinite(o.lat) for o in ann.objects)
 
