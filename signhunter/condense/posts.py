@@ -3,15 +3,18 @@
 Beyond the paper. Two condensed signs of one segment are on one post when
 
 - their positions lie within ``post_radius_m`` of each other, and
-- they were seen together and stacked: in at least half of the frames where both were
-  detected, their boxes overlap horizontally by at least ``post_min_overlap`` of the narrower
-  box (one above the other, not side by side).
+- they were seen together on one post: in at least half of the frames where both were
+  detected, their boxes are stacked (they overlap horizontally by at least
+  ``post_min_overlap`` of the narrower box, one above the other) or side by side (they overlap
+  vertically by that share of the shorter box, their centres under 2.5 widths apart: two
+  small plates mounted in a row).
 
 Posts are the connected groups of such pairs (union-find). Within a post the slot is the
-number of members that are above a member in most of their shared frames (box centre higher
-in the image), counted from the top; ties by the mean box centre, then by sign id. A sign
-alone is its own post, slot 0. ``post_id`` numbers the posts in the order of their first
-sign in the table (segment, first frame), from 0.
+number of members that come before a member in most of their shared frames (stacked: the box
+centre higher in the image; side by side: further left), counted from 0; ties by the mean box
+centre, then by sign id. A sign alone is its own post, slot 0. ``post_id`` numbers the posts
+in the order of their first sign in the table (segment, first frame), from 0. The side-by-side
+relation and the left-first order were chosen on data/val and data/val2 (docs/results.md).
 """
 
 from __future__ import annotations
@@ -30,21 +33,34 @@ def _boxes(tracks: pd.DataFrame, ids: np.ndarray) -> dict[int, pd.DataFrame]:
     return {int(k): g[cols].set_index("frame") for k, g in t.groupby("track_id", sort=False)}
 
 
-def stacked(a: pd.DataFrame, b: pd.DataFrame, min_overlap: float) -> tuple[bool, int]:
-    """``(stacked, a_above_b)``: whether boxes ``a`` and ``b`` (per frame) stack in most shared
-    frames, and in how many of those ``a`` is the higher one minus those where ``b`` is."""
+ROW_REACH = 2.5  # side by side: centres under this many widths apart
+
+
+def on_one_post(a: pd.DataFrame, b: pd.DataFrame, min_overlap: float) -> tuple[bool, int]:
+    """``(together, a_first)``: whether boxes ``a`` and ``b`` (per frame) are stacked or side
+    by side in most shared frames, and in how many of those ``a`` comes first (higher, or
+    further left) minus those where ``b`` does."""
     shared = a.index.intersection(b.index)
     if not len(shared):
         return False, 0
     a, b = a.loc[shared], b.loc[shared]
-    overlap = np.minimum(a["x2"], b["x2"]) - np.maximum(a["x1"], b["x1"])
-    narrow = np.maximum(np.minimum(a["x2"] - a["x1"], b["x2"] - b["x1"]), 1e-6)
-    ok = (overlap / narrow).to_numpy() >= min_overlap
-    if ok.sum() * 2 < len(shared):
+    x_overlap = np.minimum(a["x2"], b["x2"]) - np.maximum(a["x1"], b["x1"])
+    y_overlap = np.minimum(a["y2"], b["y2"]) - np.maximum(a["y1"], b["y1"])
+    wa, wb = a["x2"] - a["x1"], b["x2"] - b["x1"]
+    narrow = np.maximum(np.minimum(wa, wb), 1e-6)
+    short = np.maximum(np.minimum(a["y2"] - a["y1"], b["y2"] - b["y1"]), 1e-6)
+    xa, xb = ((a["x1"] + a["x2"]) / 2).to_numpy(), ((b["x1"] + b["x2"]) / 2).to_numpy()
+    ya, yb = ((a["y1"] + a["y2"]) / 2).to_numpy(), ((b["y1"] + b["y2"]) / 2).to_numpy()
+    column = (x_overlap / narrow).to_numpy() >= min_overlap
+    row = ((y_overlap / short).to_numpy() >= min_overlap) & (
+        np.abs(xa - xb) < ROW_REACH * np.maximum(wa, wb).to_numpy()
+    )
+    row &= ~column
+    if (column | row).sum() * 2 < len(shared):
         return False, 0
-    ya = ((a["y1"] + a["y2"]) / 2).to_numpy()[ok]
-    yb = ((b["y1"] + b["y2"]) / 2).to_numpy()[ok]
-    return True, int((ya < yb).sum() - (ya > yb).sum())
+    first = (column & (ya < yb)) | (row & (xa < xb))
+    second = (column & (ya > yb)) | (row & (xa > xb))
+    return True, int(first.sum() - second.sum())
 
 
 def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.ndarray, np.ndarray]:
@@ -61,7 +77,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
             i = parent[i]
         return i
 
-    above: dict[tuple[int, int], int] = {}  # (i, j) -> > 0: i over j (stacked pairs only)
+    above: dict[tuple[int, int], int] = {}  # (i, j) -> > 0: i before j (pairs on one post)
     lat = signs["lat"].to_numpy(np.float64)
     lon = signs["lon"].to_numpy(np.float64)
     for idx in signs.groupby(signs["segment"].astype(str), sort=False).indices.values():
@@ -74,7 +90,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
             i, j = int(idx[a]), int(idx[b])
             if ids[i] not in boxes or ids[j] not in boxes:
                 continue
-            ok, order = stacked(boxes[ids[i]], boxes[ids[j]], params.post_min_overlap)
+            ok, order = on_one_post(boxes[ids[i]], boxes[ids[j]], params.post_min_overlap)
             if ok:
                 parent[root(j)] = root(i)
                 above[i, j], above[j, i] = order, -order

@@ -134,6 +134,21 @@ def test_stacked_signs_share_a_post_the_top_one_in_slot_0(make_track):
     assert slot.tolist() == [0, 1, 0, 0]
 
 
+def test_plates_side_by_side_share_a_post_the_left_one_first(make_track):
+    # sign 1 (x 100-120) and sign 2 (x 124-144) in one row (same y 100-120, centres 24 px < 2.5
+    # widths apart): one post, the left one in slot 0; sign 3 in the row but 80 px off (> 50
+    # px) is a post of its own
+    cams = [(0, -30), (0, -20), (0, -10)]
+    t = [make_track(cams, (3, 0), track_id=k, first_detection_id=10 * k) for k in (1, 2, 3)]
+    t[1][["x1", "x2"]] = np.float32([124, 144])
+    t[2][["x1", "x2"]] = np.float32([180, 200])
+    tracks = pd.concat(t, ignore_index=True)
+    signs = _signs(tracks, {2: (3.3, 0), 1: (3, 0), 3: (3, 0.5)})  # table order: 2 first
+    post, slot = group_posts(tracks, signs, InventoryParams(post_radius_m=1.5))
+    assert post.tolist() == [0, 0, 1]
+    assert slot.tolist() == [1, 0, 0]  # sign 2 (right) after sign 1 (left)
+
+
 def test_add_inventory_on_no_signs_adds_the_columns():
     out = add_inventory(pd.DataFrame(), pd.DataFrame({"sign_id": pd.Series(dtype=np.int64)}))
     assert set(INVENTORY_COLUMNS) <= set(out.columns)
