@@ -11,7 +11,8 @@ over the worlds' true positives:
 
 - ``label_near_px`` (the label vote's nearness scale; 0: no nearness), by TP label accuracy;
 - ``facing_model``, by the median facing error;
-- ``post_radius_m`` and ``post_min_overlap``, by the post grouping accuracy;
+- ``post_radius_m`` and ``post_min_overlap``, then ``post_range_gap``, by the post grouping
+  accuracy;
 - ``gps_sigma_m`` (the covariance's floor), by how close the 50 % coverage comes to 0.5 once
   ``ellipse_scale`` is set so that exactly 90 % of the TPs fall in their 90 % ellipse (the 0.9
   quantile of their unscaled d^2 over -2 ln 0.1).
@@ -48,6 +49,7 @@ from signhunter.tables import TRACKS, read_table, to_arrow, to_pandas
 NEAR_PX = (0.0, 10.0, 20.0, 30.0, 50.0, 80.0, 150.0)
 POST_RADII = (1.5, 3.0, 5.0, 8.0, 10.0, 12.0)
 POST_OVERLAPS = (0.3, 0.5, 0.7)
+POST_RANGE_GAPS = (0.0, 0.25, 0.35, 0.5, 0.75)
 GPS_SIGMAS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 
 
@@ -155,7 +157,12 @@ def main(argv: list[str] | None = None) -> int:
             )
     best = max(posts, key=lambda k: (posts[k], -k[0], k[1]))
     chosen = replace(chosen, post_radius_m=best[0], post_min_overlap=best[1])
-    figures["post_grouping_accuracy"] = posts[best]
+    gaps = {}
+    for gap in POST_RANGE_GAPS:
+        gaps[gap] = score(replace(chosen, post_range_gap=gap))["post_grouping_accuracy"]
+        print(f"post_range_gap {gap:.2f}: grouping {_f(gaps[gap])}")
+    chosen = replace(chosen, post_range_gap=max(POST_RANGE_GAPS, key=lambda g: (gaps[g], -g)))
+    figures["post_grouping_accuracy"] = gaps[chosen.post_range_gap]
     ell = {}
     for g in GPS_SIGMAS:
         d2 = score(replace(chosen, gps_sigma_m=g))["d2"]

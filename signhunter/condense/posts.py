@@ -2,12 +2,15 @@
 
 Beyond the paper. Two condensed signs of one segment are on one post when
 
-- their positions lie within ``post_radius_m`` of each other, and
+- their positions lie within ``post_radius_m`` of each other,
 - they were seen together on one post: in at least half of the frames where both were
   detected, their boxes are stacked (they overlap horizontally by at least
   ``post_min_overlap`` of the narrower box, one above the other) or side by side (they overlap
   vertically by that share of the shorter box, their centres under 2.5 widths apart: two
-  small plates mounted in a row).
+  small plates mounted in a row), and
+- their ranges agree: in those frames, the median of ``|forward_a - forward_b| / min(forward)``
+  is at most ``post_range_gap`` (0: not checked). Two posts one behind the other along the road
+  line up in the image from afar; their ranges tell them apart.
 
 Posts are the connected groups of such pairs (union-find). Within a post the slot is the
 number of members that come before a member in most of their shared frames (stacked: the box
@@ -29,17 +32,21 @@ def _boxes(tracks: pd.DataFrame, ids: np.ndarray) -> dict[int, pd.DataFrame]:
     """Per sign id: one box per frame (the frame's first detection), indexed by frame."""
     t = tracks[tracks["track_id"].isin(ids)].sort_values(["frame", "detection_id"])
     t = t.drop_duplicates(["track_id", "frame"])
-    cols = ["frame", "x1", "y1", "x2", "y2"]
+    cols = ["frame", "x1", "y1", "x2", "y2"] + (["forward_m"] if "forward_m" in t.columns else [])
     return {int(k): g[cols].set_index("frame") for k, g in t.groupby("track_id", sort=False)}
 
 
 ROW_REACH = 2.5  # side by side: centres under this many widths apart
 
 
-def on_one_post(a: pd.DataFrame, b: pd.DataFrame, min_overlap: float) -> tuple[bool, int]:
+def on_one_post(
+    a: pd.DataFrame, b: pd.DataFrame, min_overlap: float, range_gap: float = 0.0
+) -> tuple[bool, int]:
     """``(together, a_first)``: whether boxes ``a`` and ``b`` (per frame) are stacked or side
-    by side in most shared frames, and in how many of those ``a`` comes first (higher, or
-    further left) minus those where ``b`` does."""
+    by side in most shared frames (and, ``range_gap`` > 0 with a ``forward_m`` column, at
+    ranges whose median relative difference in those frames is at most ``range_gap``), and in
+    how many of those ``a`` comes first (higher, or further left) minus those where ``b``
+    does."""
     shared = a.index.intersection(b.index)
     if not len(shared):
         return False, 0
@@ -58,6 +65,12 @@ def on_one_post(a: pd.DataFrame, b: pd.DataFrame, min_overlap: float) -> tuple[b
     row &= ~column
     if (column | row).sum() * 2 < len(shared):
         return False, 0
+    if range_gap > 0 and "forward_m" in a.columns and "forward_m" in b.columns:
+        fa, fb = a["forward_m"].to_numpy(np.float64), b["forward_m"].to_numpy(np.float64)
+        both = column | row
+        rel = np.abs(fa - fb)[both] / np.maximum(np.minimum(fa, fb)[both], 1.0)
+        if np.median(rel) > range_gap:
+            return False, 0
     first = (column & (ya < yb)) | (row & (xa < xb))
     second = (column & (ya > yb)) | (row & (xa > xb))
     return True, int(first.sum() - second.sum())
@@ -90,7 +103,9 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
             i, j = int(idx[a]), int(idx[b])
             if ids[i] not in boxes or ids[j] not in boxes:
                 continue
-            ok, order = on_one_post(boxes[ids[i]], boxes[ids[j]], params.post_min_overlap)
+            ok, order = on_one_post(
+                boxes[ids[i]], boxes[ids[j]], params.post_min_overlap, params.post_range_gap
+            )
             if ok:
                 parent[root(j)] = root(i)
                 above[i, j], above[j, i] = order, -order

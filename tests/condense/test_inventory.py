@@ -149,6 +149,24 @@ def test_plates_side_by_side_share_a_post_the_left_one_first(make_track):
     assert slot.tolist() == [1, 0, 0]  # sign 2 (right) after sign 1 (left)
 
 
+def test_a_post_behind_another_is_told_apart_by_its_range(make_track):
+    # sign 2 stacked under sign 1 in every frame, but its range is twice sign 1's in each: two
+    # posts one behind the other (median |f1 - f2| / min = 1.0 > 0.5); with the check off
+    # (post_range_gap 0) the boxes alone make them one post
+    cams = [(0, -30), (0, -20), (0, -10)]
+    t = [make_track(cams, (3, 0), track_id=k, first_detection_id=10 * k) for k in (1, 2)]
+    t[1][["y1", "y2"]] = np.float32([130, 150])
+    t[1]["forward_m"] = t[0]["forward_m"] * 2
+    tracks = pd.concat(t, ignore_index=True)
+    signs = _signs(tracks, {1: (3, 0), 2: (3, 0.5)})
+    apart = InventoryParams(post_radius_m=1.5, post_range_gap=0.5)
+    assert group_posts(tracks, signs, apart)[0].tolist() == [0, 1]
+    assert group_posts(tracks, signs, InventoryParams(post_radius_m=1.5))[0].tolist() == [0, 0]
+    t[1]["forward_m"] = t[0]["forward_m"] * 1.4  # 0.4 <= 0.5: one post
+    tracks = pd.concat(t, ignore_index=True)
+    assert group_posts(tracks, signs, apart)[0].tolist() == [0, 0]
+
+
 def test_add_inventory_on_no_signs_adds_the_columns():
     out = add_inventory(pd.DataFrame(), pd.DataFrame({"sign_id": pd.Series(dtype=np.int64)}))
     assert set(INVENTORY_COLUMNS) <= set(out.columns)
