@@ -12,8 +12,10 @@ Beyond the paper. After condensing and the sign filter, every sign gets (docs/co
     sum wins (ties: more votes, then the one seen last); ``label_score`` is its share of the
     whole vote, ``label_runner_up`` the second label (null when there is none) and its share.
 ``side``
-    ``left`` when the score-weighted mean of the detections' ``left_m`` is positive (the
-    camera frame: left of the heading is positive, docs/geodesy.md), else ``right``.
+    ``left`` when the mean of the detections' ``left_m``, weighted as the weighted average
+    weighs them (score and nearness: a far sighting on a curve can sit across the heading), is
+    positive (the camera frame: left of the heading is positive, docs/geodesy.md), else
+    ``right``. Chosen on data/val and data/val2 (docs/results.md).
 ``facing_deg``
     The azimuth the sign's face points to, clockwise from north. A sign is read from in front,
     so its face points back toward the cameras that saw it. ``facing_model`` ``heading``: the
@@ -218,7 +220,7 @@ def sign_fields(
         "label_score": share,
         "label_runner_up": runner,
         "label_runner_up_score": runner_share,
-        "side": side_of(track.left, track.score),
+        "side": side_of(track.left, w),
         "facing_deg": facing_of(track, sign_lat, sign_lon, track.score, params.facing_model),
         "first_seen": float(times.min()) if len(times) else np.nan,
         "last_seen": float(times.max()) if len(times) else np.nan,
