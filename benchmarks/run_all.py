@@ -41,6 +41,17 @@ COMMANDS = [
         "onnx-int8",
     ],
     [sys.executable, "-m", "benchmarks.detect_int8", "--threads", "1"],
+    [
+        sys.executable,
+        "-m",
+        "benchmarks.detect_vs_paper",
+        "--threads",
+        "1",
+        "--runtimes",
+        "torch",
+        "openvino",
+        "onnx-int8",
+    ],
     [sys.executable, "-m", "benchmarks.end_to_end", "--world", "data/test"],
 ]
 
