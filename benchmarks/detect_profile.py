@@ -14,6 +14,9 @@ head) and the offsets (the size prior fused with the GPS subnet's, ``ranging``).
 counted by ``torch.utils.flop_counter.FlopCounterMode`` (convolutions and matrix products;
 elementwise work is not counted). The dense part's FLOP/s is compared with the machine's
 sgemm FLOP/s measured in the same process at the same thread count (a 2048^3 ``torch.matmul``).
+``--runtimes openvino onnx ...`` also times each runtime's dense part on the same frames (the
+best of the repeats, after a warm-up) and gives its FLOP/s against the same sgemm: the FLOPs are
+torch's count of the network, which every runtime runs.
 """
 
 from __future__ import annotations
@@ -129,13 +132,40 @@ def profile_frame(model, path: str, threshold: float) -> dict:
     return out
 
 
-def run(frames: list[str], threads: int, repeats: int, threshold: float) -> dict:
+def runtime_dense_s(model, path, frames, threads, repeats, names) -> dict[str, float]:
+    """Mean seconds a frame of each runtime's dense part (best of ``repeats`` per frame)."""
+    import torch
+
+    from signhunter.detect.data import read_rgb
+    from signhunter.detect.runtime import detector_of, load_runtime, prepare
+
+    det = detector_of(model)
+    images = [torch.from_numpy(read_rgb(f)).permute(2, 0, 1).float() / 255 for f in frames]
+    batches = [prepare(det, [img])[0].tensors for img in images]
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            rt = load_runtime(name, det, path, threads, cache_dir=Path(tmp))
+            rt.run(batches[0])  # warm-up (OpenVINO compiles for the shape)
+            best = []
+            for b in batches:
+                times = []
+                for _ in range(repeats):
+                    t = time.perf_counter()
+                    rt.run(b)
+                    times.append(time.perf_counter() - t)
+                best.append(min(times))
+            out[name] = sum(best) / len(best)
+    return out
+
+
+def run(frames: list[str], threads: int, repeats: int, threshold: float, runtimes=()) -> dict:
     import torch
 
     from signhunter.detect.weights import load_model
 
     torch.set_num_threads(threads)
-    model, _ = load_model()
+    model, info = load_model()
     model.eval()
     with torch.inference_mode():
         profile_frame(model, frames[0], threshold)  # warm-up
@@ -144,6 +174,7 @@ def run(frames: list[str], threads: int, repeats: int, threshold: float) -> dict
             runs = [profile_frame(model, f, threshold) for _ in range(repeats)]
             best = {p: min(r[p][0] for r in runs) for p in PARTS if p in runs[0]}
             per.append({p: (best[p], runs[0][p][1]) for p in best} | {"boxes": runs[0]["boxes"]})
+        extra = runtime_dense_s(model, info.path, frames, threads, repeats, runtimes)
         gemm = sgemm_flops()
     n = len(per)
     mean = {p: sum(r.get(p, (0.0, 0))[0] for r in per) / n for p in PARTS}
@@ -159,6 +190,14 @@ def run(frames: list[str], threads: int, repeats: int, threshold: float) -> dict
         "sgemm_flops_per_s": gemm,
         "dense_flops_per_s": dense_f / dense_s,
         "dense_share_of_sgemm": dense_f / dense_s / gemm,
+        "runtimes": {
+            k: {
+                "dense_s": t,
+                "dense_flops_per_s": dense_f / t,
+                "share_of_sgemm": dense_f / t / gemm,
+            }
+            for k, t in extra.items()
+        },
         "total_s": sum(mean.values()),
     }
 
@@ -192,6 +231,11 @@ def table(results: dict[str, dict]) -> str:
             f"{r['threads']} thread(s); dense part {r['dense_flops_per_s'] / 1e9:.1f} GFLOP/s = "
             f"{r['dense_share_of_sgemm']:.1%} of sgemm ({r['sgemm_flops_per_s'] / 1e9:.1f} GFLOP/s)"
         )
+        for name, x in r.get("runtimes", {}).items():
+            lines.append(
+                f"{k}, --runtime {name}: dense part {x['dense_s']:.3f} s/frame, "
+                f"{x['dense_flops_per_s'] / 1e9:.1f} GFLOP/s = {x['share_of_sgemm']:.1%} of sgemm"
+            )
     return "\n".join(lines)
 
 
@@ -210,17 +254,18 @@ def main() -> None:
     ap = cost_parser(__doc__)
     ap.add_argument("--real", type=Path, default=None)
     ap.add_argument("--real-frames", type=int, default=2)
+    ap.add_argument("--runtimes", nargs="*", default=[], help="e.g. openvino onnx")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
     real = a.real or find_real(Path(__file__).resolve().parent.parent)
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
         frames = _synth_frames(Path(tmp), a.frames)
-        results["synthetic 1920x1080"] = run(frames, a.threads, a.repeats, a.threshold)
+        results["synthetic 1920x1080"] = run(frames, a.threads, a.repeats, a.threshold, a.runtimes)
     if real is not None and real.is_dir():
         photos = sorted(str(p) for p in real.glob("*.jpg"))[: a.real_frames]
         if photos:
-            results["GTSDB 1360x800"] = run(photos, a.threads, a.repeats, a.threshold)
+            results["GTSDB 1360x800"] = run(photos, a.threads, a.repeats, a.threshold, a.runtimes)
     print(table(results))
     if a.json:
         a.json.write_text(json.dumps(results, indent=2) + "\n")

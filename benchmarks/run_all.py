@@ -27,7 +27,16 @@ COMMANDS = [
     [sys.executable, "benchmarks/bench_track.py"],
     [sys.executable, "-m", "benchmarks.detect_memory", "--frames", "10", "40"],
     [sys.executable, "-m", "benchmarks.ray_engine", "--segments", "4", "--frames", "10"],
-    [sys.executable, "-m", "benchmarks.detect_profile", "--threads", "1"],
+    [
+        sys.executable,
+        "-m",
+        "benchmarks.detect_profile",
+        "--threads",
+        "1",
+        "--runtimes",
+        "openvino",
+        "onnx",
+    ],
     [
         sys.executable,
         "-m",
