@@ -89,9 +89,8 @@ class InventoryParams:
     ellipse_scale: float = 1.0
     post_radius_m: float = 1.5
     post_min_overlap: float = 0.5
-    post_range_gap: float = (
-        0.0  # most median relative range difference of one post's members; 0: off
-    )
+    # the most median relative range difference of one post's members (0: not checked)
+    post_range_gap: float = 0.0
 
     def __post_init__(self) -> None:
         if self.facing_model not in FACING_MODELS:

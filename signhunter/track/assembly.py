@@ -34,38 +34,39 @@ REACH = 2.5  # how many heights (widths) apart two members' centres may be
 MAX_MEMBERS = 6  # an assembly with more paired members is left as paired (6! orderings)
 
 
+def in_column(box: np.ndarray) -> np.ndarray:
+    """``(n, n)``: whether boxes i and j of one frame stand in one column (x-ranges overlapping
+    by ``OVERLAP`` of the narrower, centres under ``REACH`` of the taller's heights apart);
+    a box is in its own column."""
+    x1, y1, x2, y2 = np.asarray(box, np.float64).reshape(-1, 4).T
+    return _aligned(x1, x2, (y1 + y2) / 2, y2 - y1)
+
+
+def in_row(box: np.ndarray) -> np.ndarray:
+    """``(n, n)``: whether boxes i and j of one frame stand in one row (:func:`in_column`
+    with the axes swapped)."""
+    x1, y1, x2, y2 = np.asarray(box, np.float64).reshape(-1, 4).T
+    return _aligned(y1, y2, (x1 + x2) / 2, x2 - x1)
+
+
+def _aligned(lo, hi, centre, length) -> np.ndarray:
+    overlap = np.minimum(hi[:, None], hi[None, :]) - np.maximum(lo[:, None], lo[None, :])
+    width = hi - lo
+    return (overlap >= OVERLAP * np.minimum(width[:, None], width[None, :])) & (
+        np.abs(centre[:, None] - centre[None, :]) < REACH * np.maximum(length[:, None], length)
+    )
+
+
 def frame_assemblies(box: np.ndarray) -> np.ndarray:
     """A group label per box of one frame: boxes of one assembly share it (module docstring);
     a box on its own has a label of its own. Labels are 0.. in order of first box."""
-    n = len(box)
-    parent = np.arange(n)
-    if n < 2:
-        return parent
-    b = np.asarray(box, np.float64)
-    x1, y1, x2, y2 = b.T
-    w, h = x2 - x1, y2 - y1
-    cx, cy = (x1 + x2) / 2, (y1 + y2) / 2
-    x_overlap = np.minimum(x2[:, None], x2[None, :]) - np.maximum(x1[:, None], x1[None, :])
-    y_overlap = np.minimum(y2[:, None], y2[None, :]) - np.maximum(y1[:, None], y1[None, :])
-    column = (x_overlap >= OVERLAP * np.minimum(w[:, None], w[None, :])) & (
-        np.abs(cy[:, None] - cy[None, :]) < REACH * np.maximum(h[:, None], h[None, :])
-    )
-    row = (y_overlap >= OVERLAP * np.minimum(h[:, None], h[None, :])) & (
-        np.abs(cx[:, None] - cx[None, :]) < REACH * np.maximum(w[:, None], w[None, :])
-    )
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
 
-    def root(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for i, j in zip(*np.nonzero(np.triu(column | row, 1)), strict=True):
-        ri, rj = root(i), root(j)
-        if ri != rj:
-            parent[max(ri, rj)] = min(ri, rj)
-    roots = np.array([root(i) for i in range(n)])
-    return np.unique(roots, return_inverse=True)[1]
+    if len(box) < 2:
+        return np.arange(len(box))
+    linked = csr_matrix(in_column(box) | in_row(box))
+    return connected_components(linked, directed=False)[1]
 
 
 def relation(box_a: np.ndarray, box_b: np.ndarray) -> tuple[int, int]:
@@ -115,18 +116,14 @@ class LayoutMemory:
                 total += sum(n for rel, n in seen.items() if rel != now)
         return total
 
-    def stances(self, track: int) -> dict[int, tuple[int, int]]:
-        """``other track -> (axis, sign)``: how ``track`` stood to each track it was seen with
-        in one assembly, the relation it took in most frames."""
-        out = {}
+    def stances(self) -> dict[int, dict[int, tuple[int, int]]]:
+        """``track -> {other track -> (axis, sign)}``: how each track stood to each track it
+        was seen with in one assembly, the relation it took in most frames."""
+        out: dict[int, dict[int, tuple[int, int]]] = defaultdict(dict)
         for (a, b), seen in self._seen.items():
-            if track not in (a, b):
-                continue
             (axis, sign), _ = max(seen.items(), key=lambda kv: (kv[1], kv[0]))
-            if a == track:
-                out[b] = (axis, sign)
-            else:
-                out[a] = (axis, -sign)
+            out[a][b] = (axis, sign)
+            out[b][a] = (axis, -sign)
         return out
 
 

@@ -48,6 +48,7 @@ import numpy as np
 import pandas as pd
 
 from signhunter.geo import local_en
+from signhunter.track.assembly import in_column
 
 N_PAIR_FEATURES = 28
 
@@ -96,9 +97,10 @@ def stack_ranks(box: np.ndarray, frame_key: np.ndarray) -> tuple[np.ndarray, np.
 
     Within one frame (same ``frame_key``), two boxes are in one stack when their x-ranges
     overlap by at least 30 % of the narrower and their centres are less than 2.5 times the
-    taller height apart vertically (the signs of one post). The rank counts the stack members
-    whose centre is higher in the image (0 = top). Boxes only: robust to the GPS noise that
-    makes an assembly's members indistinguishable by position.
+    taller height apart vertically (the signs of one post:
+    :func:`signhunter.track.assembly.in_column`). The rank counts the stack members whose
+    centre is higher in the image (0 = top). Boxes only: robust to the GPS noise that makes an
+    assembly's members indistinguishable by position.
     """
     n = len(box)
     rank = np.zeros(n, np.float64)
@@ -111,13 +113,8 @@ def stack_ranks(box: np.ndarray, frame_key: np.ndarray) -> tuple[np.ndarray, np.
     for rows in np.split(order, bounds):
         if len(rows) < 2:
             continue
-        x1, y1, x2, y2 = b[rows].T
-        w, h = x2 - x1, y2 - y1
-        overlap = np.minimum(x2[:, None], x2[None, :]) - np.maximum(x1[:, None], x1[None, :])
-        cy = (y1 + y2) / 2
-        same = (overlap >= 0.3 * np.minimum(w[:, None], w[None, :])) & (
-            np.abs(cy[:, None] - cy[None, :]) < 2.5 * np.maximum(h[:, None], h[None, :])
-        )
+        cy = (b[rows, 1] + b[rows, 3]) / 2
+        same = in_column(b[rows])
         rank[rows] = (same & (cy[None, :] < cy[:, None])).sum(axis=1)
         size[rows] = same.sum(axis=1)
     return rank, size

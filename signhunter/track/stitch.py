@@ -69,7 +69,7 @@ def stitch_pieces(
                 candidates.append((d, a, b))
     successor, predecessor = {}, {}
     head = {t: t for t in pieces}  # piece -> first piece of its chain
-    stances = {t: memory.stances(t) for t in pieces}
+    stances = memory.stances()
     joins = 0
     for _, a, b in sorted(candidates):
         if a in successor or b in predecessor or head[a] == head[b]:
@@ -98,7 +98,7 @@ def _disagree(chain_a, chain_b, stances, head) -> bool:
     def of(chain):
         seen: dict[int, set] = {}
         for t in chain:
-            for other, rel in stances[t].items():
+            for other, rel in stances.get(t, {}).items():
                 seen.setdefault(head[other], set()).add(rel)
         return seen
 

@@ -45,7 +45,7 @@ def test_layout_memory_counts_contradicted_frames():
     assert memory.contradictions([9, 7], boxes) == 0
     assert memory.contradictions([7, 9], boxes) == 2  # 7 above 9 now: both frames say no
     assert memory.contradictions([9, 5], boxes[::-1]) == 0
-    assert memory.stances(9) == {7: (0, 1)} and memory.stances(7) == {9: (0, -1)}
+    assert memory.stances() == {9: {7: (0, 1)}, 7: {9: (0, -1)}}
 
 
 def test_repair_restores_the_order_only_within_the_cutoff():
