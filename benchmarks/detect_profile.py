@@ -132,6 +132,16 @@ def profile_frame(model, path: str, threshold: float) -> dict:
     return out
 
 
+def best_of(fn, repeats: int):
+    """``(seconds, result)``: the fastest of ``repeats`` calls of ``fn`` and its last result."""
+    best, out = float("inf"), None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
 def runtime_dense_s(model, path, frames, threads, repeats, names) -> dict[str, float]:
     """Mean seconds a frame of each runtime's dense part (best of ``repeats`` per frame)."""
     import torch
@@ -147,14 +157,7 @@ def runtime_dense_s(model, path, frames, threads, repeats, names) -> dict[str, f
         for name in names:
             rt = load_runtime(name, det, path, threads, cache_dir=Path(tmp))
             rt.run(batches[0])  # warm-up (OpenVINO compiles for the shape)
-            best = []
-            for b in batches:
-                times = []
-                for _ in range(repeats):
-                    t = time.perf_counter()
-                    rt.run(b)
-                    times.append(time.perf_counter() - t)
-                best.append(min(times))
+            best = [best_of(lambda rt=rt, b=b: rt.run(b), repeats)[0] for b in batches]
             out[name] = sum(best) / len(best)
     return out
 

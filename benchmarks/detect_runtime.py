@@ -12,11 +12,6 @@ the dense part alone and the whole detector (transform + dense + anchors, decodi
 seconds and as ratios against torch, and how far each runtime's kept detections are from
 torch's (boxes in px, scores). A runtime whose package is missing is left out with a note;
 ``onnx-int8`` only with ``--runtimes ... onnx-int8`` (it quantizes first, a minute or so).
-
-``--paper`` adds the paper's detector (torchvision's ResNet-50 FPN v2 RetinaNet with the GPS
-subnet, ``preset("paper")``, random weights: the cost does not depend on them) to the same
-interleaving, on torch, and reports every runtime's detector time against it: the issue's
-"steady cost a frame against the paper's R50-FPN v2 forward, same threads", in one run.
 """
 
 from __future__ import annotations
@@ -27,16 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.detect_profile import cost_parser
-
-
-def _best(fn, repeats: int):
-    best, out = float("inf"), None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+from benchmarks.detect_profile import best_of, cost_parser
 
 
 def _max_diff(ref: list[dict], out: list[dict]) -> tuple[float, float, int]:
@@ -58,12 +44,7 @@ def _max_diff(ref: list[dict], out: list[dict]) -> tuple[float, float, int]:
     return box, score, count
 
 
-PAPER = "paper R50-FPN v2 (torch)"
-
-
-def run(
-    names, threads: int, n_frames: int, repeats: int, threshold: float, paper: bool = False
-) -> dict:
+def run(names, threads: int, n_frames: int, repeats: int, threshold: float) -> dict:
     import torch
 
     from signhunter.detect.data import read_rgb
@@ -82,37 +63,25 @@ def run(
         generate(SynthConfig(segments=1, frames=n_frames, seed=11, environment="town"), tmp)
         paths = sorted(Path(tmp).glob("*/JPEGImages/*.jpg"))
         images = [torch.from_numpy(read_rgb(p)).permute(2, 0, 1).float() / 255 for p in paths]
-        runtimes, dets = {}, {}
-        if paper:
-            from signhunter.detect.builders import build_model
-            from signhunter.detect.config import preset
-            from signhunter.detect.runtime import TorchDense
-
-            torch.manual_seed(0)
-            classes = tuple(model.classes)  # the paper classifies in its head: every class
-            paper_det = detector_of(build_model(preset("paper", classes=classes)))
-            paper_det.eval().score_thresh = threshold
-            runtimes[PAPER], dets[PAPER] = TorchDense(paper_det), paper_det
+        runtimes = {}
         for name in names:
             try:
                 t = time.perf_counter()
                 runtimes[name] = load_runtime(name, det, info.path, threads, cache_dir=Path(tmp))
-                dets[name] = det
                 result["missing"].pop(name, None)
                 result.setdefault("load_s", {})[name] = time.perf_counter() - t
             except ConfigError as err:
                 result["missing"][name] = err.message
-        batches = {k: [prepare(d, [img])[0].tensors for img in images] for k, d in dets.items()}
-        for k, rt in runtimes.items():  # warm-up: first call, OpenVINO's compile for the shape
-            detect_batch(dets[k], rt, images[:1])
+        batches = [prepare(det, [img])[0].tensors for img in images]
+        for rt in runtimes.values():  # warm-up: first call, OpenVINO's compile for the shape
+            detect_batch(det, rt, images[:1])
         dense = {k: [] for k in runtimes}
         whole = {k: [] for k in runtimes}
         outs = {k: [] for k in runtimes}
-        for k, img in enumerate(images):
+        for img, batch in zip(images, batches, strict=True):
             for name, rt in runtimes.items():
-                batch, d = batches[name][k], dets[name]
-                dense[name].append(_best(lambda rt=rt, b=batch: rt.run(b), repeats)[0])
-                sec, out = _best(lambda rt=rt, i=img, d=d: detect_batch(d, rt, [i]), repeats)
+                dense[name].append(best_of(lambda rt=rt, b=batch: rt.run(b), repeats)[0])
+                sec, out = best_of(lambda rt=rt, i=img: detect_batch(det, rt, [i]), repeats)
                 whole[name].append(sec)
                 outs[name].append(out[0])
     base_d = statistics.median(dense["torch"]) if "torch" in dense else None
@@ -120,9 +89,7 @@ def run(
     for name in runtimes:
         d, w = statistics.median(dense[name]), statistics.median(whole[name])
         row = {"dense_s": d, "detector_s": w}
-        if PAPER in whole:
-            row["paper_over_this"] = statistics.median(whole[PAPER]) / w
-        if base_d and name != PAPER:
+        if base_d:
             row |= {"dense_ratio": d / base_d, "detector_ratio": w / base_w}
             box, score, count = _max_diff(outs["torch"], outs[name])
             row |= {"max_box_px": box, "max_score": score, "count_diff": count}
@@ -134,15 +101,15 @@ def table(r: dict) -> str:
     lines = [
         f"| runtime ({r['threads']} thread(s), {r['frames']} frames 1920x1080) | dense s/frame "
         "| vs torch | detector s/frame | vs torch | max box diff px | max score diff "
-        "| count diff | the paper's time over this |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| count diff |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, x in r["runtimes"].items():
         lines.append(
             f"| {name} | {x['dense_s']:.3f} | {x.get('dense_ratio', float('nan')):.2f}x | "
             f"{x['detector_s']:.3f} | {x.get('detector_ratio', float('nan')):.2f}x | "
             f"{x.get('max_box_px', float('nan')):.2g} | {x.get('max_score', float('nan')):.2g} | "
-            f"{x.get('count_diff', '-')} | {x.get('paper_over_this', float('nan')):.2f}x |"
+            f"{x.get('count_diff', '-')} |"
         )
     for name, why in r["missing"].items():
         lines.append(f"\n{name}: left out ({why})")
@@ -152,11 +119,10 @@ def table(r: dict) -> str:
 def main() -> None:
     ap = cost_parser(__doc__)
     ap.add_argument("--runtimes", nargs="+", default=["torch", "onnx", "openvino"])
-    ap.add_argument("--paper", action="store_true", help="the paper's R50-FPN v2 beside them")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
     names = ["torch"] + [n for n in a.runtimes if n != "torch"]
-    result = run(names, a.threads, a.frames, a.repeats, a.threshold, a.paper)
+    result = run(names, a.threads, a.frames, a.repeats, a.threshold)
     print(table(result))
     if a.json:
         a.json.write_text(json.dumps(result, indent=2) + "\n")

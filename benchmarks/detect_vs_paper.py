@@ -19,10 +19,9 @@ from __future__ import annotations
 import json
 import statistics
 import tempfile
-import time
 from pathlib import Path
 
-from benchmarks.detect_profile import cost_parser
+from benchmarks.detect_profile import best_of, cost_parser
 
 PAPER = "paper R50-FPN v2 (torch)"
 
@@ -56,9 +55,7 @@ def run(names, threads: int, n_frames: int, repeats: int, threshold: float) -> d
 
         def once(entry, k):
             net, dense, config = entry
-            t = time.perf_counter()
-            out = detect(frames.iloc[[k]], survey.roots, net, config, dense=dense)
-            return time.perf_counter() - t, len(out.table)
+            return detect(frames.iloc[[k]], survey.roots, net, config, dense=dense)
 
         for entry in entries.values():  # warm-up: first call, OpenVINO's compile for the shape
             once(entry, 0)
@@ -66,9 +63,9 @@ def run(names, threads: int, n_frames: int, repeats: int, threshold: float) -> d
         found = {name: 0 for name in entries}
         for k in range(len(frames)):
             for name, entry in entries.items():
-                runs = [once(entry, k) for _ in range(repeats)]
-                seconds[name].append(min(s for s, _ in runs))
-                found[name] += runs[0][1]
+                sec, out = best_of(lambda e=entry, k=k: once(e, k), repeats)
+                seconds[name].append(sec)
+                found[name] += len(out.table)
     paper_s = statistics.median(seconds[PAPER])
     return {
         "threads": threads,
