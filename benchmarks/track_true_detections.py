@@ -32,15 +32,15 @@ def true_detections(detections, annotations):
     keep = np.array([s is not None for s in sign], bool)
     kept = dets[keep].reset_index(drop=True)
     kept.attrs = dict(detections.attrs)
-    signs = {str(s) for s in sign[keep]}
-    ann = annotations[annotations["sign_id"].astype(str).isin(signs)]
     # only the annotations a kept detection matched: the others are misses, not joins
-    matched = set()
-    for (seg, frame), group in kept.groupby(["segment", "frame"]).groups.items():
-        matched.update((seg, int(frame), s) for s in sign[keep][np.asarray(group)])
-    keys = zip(ann["segment"], ann["frame"].astype(int), ann["sign_id"].astype(str), strict=True)
-    ann = ann[[k in matched for k in keys]].reset_index(drop=True)
-    return kept, ann
+    matched = set(zip(kept["segment"], kept["frame"].astype(int), sign[keep], strict=True))
+    keys = zip(
+        annotations["segment"],
+        annotations["frame"].astype(int),
+        annotations["sign_id"].astype(str),
+        strict=True,
+    )
+    return kept, annotations[[k in matched for k in keys]].reset_index(drop=True)
 
 
 def main(argv=None):
