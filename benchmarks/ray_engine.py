@@ -3,16 +3,18 @@ throughput per worker, peak memory per actor; and the stages after detect beside
 
     .venv/bin/python -m benchmarks.ray_engine [--segments 4 --frames 10 --size 960x540]
 
-Makes a synthetic town world (seed 5), then detects it with the shipped model twice: the local
-engine on one torch thread (one core), and the ray engine on a private local Ray cluster of
-``--cpus`` CPUs (default 2) with that many 1-thread actors. The figure is the ratio of the ray
-engine's throughput *per actor* to the local engine's (bar: >= 0.9x), with the actors'
-start (process, torch import, model load) and Ray's scheduling counted, and inside the actors
-(each segment's time in its actor, decoding included: the steady state of a long survey); the
-tables are compared row for
-row (they must be equal: same thread count, same batches). Each actor's peak RSS is read from
-``/proc/PID/status`` (VmHWM) while it runs. Then track (learned), condense and evaluate run on
-the local detections, and their time is given as a share of detect's (bar: < 2 %).
+Makes a synthetic town world (seed 5), then detects it with the shipped model (the default
+runtime) three times: the local engine on one thread (one core), the local engine on
+``--cpus`` threads (the whole machine), and the ray engine on a private local Ray cluster of
+``--cpus`` CPUs (default 2) with that many 1-thread actors. Two figures (bar: >= 0.9x): the ray
+engine's throughput against the local engine's on the same CPUs, and the stricter one *per
+actor* against the one-thread local engine, with the actors' start (process, torch import,
+model load, compile) and Ray's scheduling counted, and inside the actors (each segment's time
+in its actor, decoding included: the steady state of a long survey); the one-thread tables are
+compared row for row (they must be equal: same thread count, same batches). Each actor's peak
+RSS is read from ``/proc/PID/status`` (VmHWM) while it runs. Then track (learned), condense
+and evaluate run on the local detections, and their time is given as a share of detect's (bar:
+< 2 %).
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ def main() -> None:
     ap.add_argument("--cpus", type=int, default=2)
     args = ap.parse_args()
 
+    from dataclasses import replace
+
     import pandas as pd
     import ray
     import torch
@@ -56,8 +60,7 @@ def main() -> None:
     from signhunter.engines import EngineConfig, make_engine
     from signhunter.io.segments import read_survey
 
-    torch.set_num_threads(1)
-    config = DetectConfig(num_workers=0)
+    config = DetectConfig(num_workers=0, threads=1)
     with tempfile.TemporaryDirectory() as tmp:
         world = Path(tmp) / "w"
         subprocess.run(
@@ -69,6 +72,11 @@ def main() -> None:
         survey = read_survey([world])
         n = len(survey.frames)
 
+        torch.set_num_threads(args.cpus)
+        t0 = time.perf_counter()
+        whole = make_engine().detect_survey(survey, None, replace(config, threads=args.cpus))
+        whole_s = time.perf_counter() - t0
+        torch.set_num_threads(1)
         t0 = time.perf_counter()
         local = make_engine().detect_survey(survey, None, config)
         local_s = time.perf_counter() - t0
@@ -93,15 +101,21 @@ def main() -> None:
         t_local = n / local_s
         per_actor = n / ray_s / args.cpus
         steady = n / sum(engine.actor_seconds.values())  # inside the actors: no start
-        print(f"{n} frames at {args.size}, {args.segments} segments; shipped model, one thread")
-        print("| engine | seconds | frames/s | per worker | vs local |")
-        print("|---|---|---|---|---|")
-        print(f"| local (1 thread) | {local_s:.1f} | {t_local:.3f} | {t_local:.3f} | 1.00x |")
+        t_whole = n / whole_s
+        print(
+            f"{n} frames at {args.size}, {args.segments} segments; shipped model, runtime "
+            f"{local.summary.runtime}"
+        )
+        print("| engine | seconds | frames/s | per worker | vs local, same CPUs | per worker |")
+        print("|---|---|---|---|---|---|")
+        print(f"| local, {args.cpus} threads | {whole_s:.1f} | {t_whole:.3f} | - | 1.00x | - |")
+        print(f"| local, 1 thread | {local_s:.1f} | {t_local:.3f} | {t_local:.3f} | - | 1.00x |")
         print(
             f"| ray, {args.cpus} actors x 1 thread | {ray_s:.1f} | {n / ray_s:.3f} | "
-            f"{per_actor:.3f} | {per_actor / t_local:.2f}x |"
+            f"{per_actor:.3f} | {n / ray_s / t_whole:.2f}x | {per_actor / t_local:.2f}x |"
         )
-        print(f"| ray, in the actors | - | - | {steady:.3f} | {steady / t_local:.2f}x |")
+        print(f"| ray, in the actors | - | - | {steady:.3f} | - | {steady / t_local:.2f}x |")
+        print(f"local on {args.cpus} threads: {len(whole.table)} detections")
         print(f"identical tables: {'yes' if same else 'NO'} ({len(local.table)} detections)")
         if peaks:
             print(

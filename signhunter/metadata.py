@@ -34,6 +34,7 @@ def detect_metadata(roots: dict, model_path, model_sha256: str, config, summary)
         "score_threshold": config.score_threshold,
         "boxes_only": config.boxes_only,
         "runtime": config.runtime,
+        "precision": config.precision,
         # segment -> the camera the offsets assumed (signhunter.detect.camera.Camera.to_dict)
         "cameras": getattr(summary, "cameras", {}),
         "skipped_images": [p for p, _ in summary.skipped],

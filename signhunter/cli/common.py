@@ -162,3 +162,32 @@ def read_detections_for(paths, survey):
         segment = [names.get(s, s) for s in df["segment"]]
         parts.append(df.assign(segment=segment))
     return pd.concat(parts, ignore_index=True)
+
+
+def staged_inputs(paths, stage_dir=None, console: Console | None = None) -> list:
+    """``paths`` with each URI (``s3://...``, ``gs://...``, ``file://...``) replaced by its
+    local copy, staged first through pyarrow's file systems (:mod:`signhunter.io.remote`,
+    incremental, with a progress bar); local paths pass as they are, as Paths."""
+    from pathlib import Path
+
+    from rich.markup import escape
+
+    from signhunter.io import remote
+
+    out = []
+    for p in paths:
+        if not remote.is_uri(p):
+            out.append(Path(p))
+            continue
+        with progress(console, transient=True) as bar:
+            task = bar.add_task(f"staging {remote.shown(str(p))}", total=None, info="")
+            done = remote.stage(
+                str(p), stage_dir, lambda d, t, task=task: bar.update(task, completed=d, total=t)
+            )
+        if console is not None:
+            console.print(
+                f"staged {escape(done.uri)} -> {escape(str(done.folder))}: {done.files} files, "
+                f"{done.copied} copied ({done.bytes_copied / 1e6:.1f} MB), {done.kept} unchanged"
+            )
+        out.append(done.folder)
+    return out

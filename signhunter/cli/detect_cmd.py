@@ -8,7 +8,13 @@ from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, progress, set_torch_threads, stderr_console
+from signhunter.cli.common import (
+    handle_errors,
+    progress,
+    set_torch_threads,
+    staged_inputs,
+    stderr_console,
+)
 from signhunter.cli.options import (
     camera_option,
     detect_config,
@@ -22,9 +28,11 @@ from signhunter.cli.options import (
     frames_dir_option,
     hfov_option,
     offsets_option,
+    precision_option,
     runtime_option,
     score_threshold_option,
     segment_paths_argument,
+    stage_dir_option,
     threads_option,
     time_offset_option,
     track_option,
@@ -53,7 +61,7 @@ def work_dir_for(out: str) -> Path | None:
 
 @handle_errors
 def detect_command(
-    paths: list[Path] = segment_paths_argument(
+    paths: list[str] = segment_paths_argument(
         " With --boxes-only also photographs without GPS (a box-only set)."
     ),
     output: str | None = typer.Option(
@@ -82,6 +90,7 @@ def detect_command(
         "without GPS (COCO, YOLO, VOC, GTSDB sets, plain photos).",
     ),
     runtime: str = runtime_option(_D.runtime),
+    precision: str = precision_option(_D.precision),
     camera: Path | None = camera_option(),
     hfov: float | None = hfov_option(),
     track: Path | None = track_option(),
@@ -94,6 +103,7 @@ def detect_command(
     actors: int | None = _ACTORS,
     actor_device: str = _ACTOR_DEVICE,
     actor_threads: int = _ACTOR_THREADS,
+    stage_dir: Path | None = stage_dir_option(),
 ) -> None:
     """Detect traffic signs in every frame: box, class, score, camera-frame offset and GPS."""
     from rich.markup import escape
@@ -118,6 +128,7 @@ def detect_command(
         camera,
         hfov,
         batch_size=batch_size,
+        precision=precision,
         chunk_frames=chunk,
         boxes_only=boxes_only,
     )
@@ -129,6 +140,7 @@ def detect_command(
     set_torch_threads(threads)
     from signhunter.cli.frames_cmd import sample_videos
 
+    paths = staged_inputs(paths, stage_dir, console)  # URIs copied in first
     paths = sample_videos(paths, track, frames_dir, every_s, every_m, time_offset)
     sources = find_segments(paths)
     if not boxes_only:

@@ -201,8 +201,19 @@ def time_offset_option():
 
 SEGMENTS_HELP = (
     "Segment folders (ARTS v2 or geotagged JPEGs), frames tables, videos (with their GPS "
-    "track), or folders holding them."
+    "track), or folders holding them; a folder on object storage as a URI (s3://, gs://, "
+    "abfs://, hdfs://, file://) is staged into --stage-dir first."
 )
+
+
+def stage_dir_option():
+    return typer.Option(
+        None,
+        "--stage-dir",
+        help="Where survey folders given as URIs are copied (incrementally: unchanged files "
+        "are kept) before they are read; default: the cache (~/.cache/signhunter/stage). On a "
+        "Ray cluster of several nodes, a folder every node mounts.",
+    )
 
 
 def segment_paths_argument(extra_help: str = ""):
@@ -272,9 +283,18 @@ def runtime_option(default: str):
     return typer.Option(
         default,
         "--runtime",
-        help="What runs the network's dense part: torch, onnx, openvino or onnx-int8 (these "
-        "need the package's optional runtime extra; the export of signhunter export-model, "
-        "else one made once into the cache).",
+        help="What runs the network's dense part: auto (openvino on the CPU where it is "
+        "installed, else torch), torch, onnx, openvino or onnx-int8 (the last three use the "
+        "export of signhunter export-model, else one made once into the cache).",
+    )
+
+
+def precision_option(default: str):
+    return typer.Option(
+        default,
+        "--precision",
+        help="The torch runtime's arithmetic: fp32, or mixed precision: fp16 (a GPU) or bf16 "
+        "(a GPU or the CPU). Another precision than fp32 makes --runtime auto torch.",
     )
 
 

@@ -7,7 +7,13 @@ from pathlib import Path
 
 import typer
 
-from signhunter.cli.common import handle_errors, progress, set_torch_threads, stderr_console
+from signhunter.cli.common import (
+    handle_errors,
+    progress,
+    set_torch_threads,
+    staged_inputs,
+    stderr_console,
+)
 from signhunter.cli.options import (
     camera_option,
     condense_method_option,
@@ -22,12 +28,14 @@ from signhunter.cli.options import (
     frames_dir_option,
     hfov_option,
     offsets_option,
+    precision_option,
     radius_option,
     runtime_option,
     score_threshold_option,
     segment_paths_argument,
     sign_filter_option,
     similarity_model_option,
+    stage_dir_option,
     threads_option,
     time_offset_option,
     track_option,
@@ -47,7 +55,7 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def run_command(
-    paths: list[Path] = segment_paths_argument(),
+    paths: list[str] = segment_paths_argument(),
     output: Path = typer.Option(
         ..., "-o", "--output", help="Run folder to write (created if missing).", show_default=False
     ),
@@ -66,6 +74,7 @@ def run_command(
     offsets: str = offsets_option(_D.detect.offsets),
     workers: int = workers_option(_D.detect.num_workers),
     runtime: str = runtime_option(_D.detect.runtime),
+    precision: str = precision_option(_D.detect.precision),
     camera: Path | None = camera_option(),
     hfov: float | None = hfov_option(),
     device: str = device_option(_D.detect.device),
@@ -80,6 +89,7 @@ def run_command(
     actors: int | None = _ACTORS,
     actor_device: str = _ACTOR_DEVICE,
     actor_threads: int = _ACTOR_THREADS,
+    stage_dir: Path | None = stage_dir_option(),
 ) -> None:
     """Detect, track, condense and, where the data carries truth, evaluate and report.
 
@@ -97,7 +107,16 @@ def run_command(
 
     config = RunConfig(
         detect=detect_config(
-            score_threshold, transform, offsets, workers, device, threads, runtime, camera, hfov
+            score_threshold,
+            transform,
+            offsets,
+            workers,
+            device,
+            threads,
+            runtime,
+            camera,
+            hfov,
+            precision=precision,
         ),
         track=replace(
             _D.track, method=tracker, model_dir=None if similarity is None else str(similarity)
@@ -111,9 +130,10 @@ def run_command(
     from signhunter.changes.years import survey_years
     from signhunter.cli.frames_cmd import sample_videos
 
+    console = stderr_console()
+    paths = staged_inputs(paths, stage_dir, console)  # URIs copied in first
     paths = sample_videos(paths, track, frames_dir, every_s, every_m, time_offset)
     years = survey_years(paths)  # a folder of yearly surveys: each year, then their changes
-    console = stderr_console()
     with progress(console) as bar:
         tasks: dict[str, int] = {}
 

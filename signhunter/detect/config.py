@@ -35,6 +35,9 @@ def _from_dict(cls, data: dict, what: str, tuple_keys: tuple[str, ...]):
 NORMS = ("batch", "group", "frozen")
 
 
+PRECISIONS = ("fp32", "fp16", "bf16")  # DetectConfig.precision
+
+
 @dataclass(frozen=True)
 class DetectorConfig:
     """GPS-RetinaNet's shape. Pixel sizes are in network-input pixels (after ``input_scale``).
@@ -220,9 +223,13 @@ class DetectConfig:
     threads: int | None = None
     # photographs without a camera pose: boxes, labels and scores; offsets and positions null
     boxes_only: bool = False
-    # what runs the dense part (backbone, FPN, heads): torch, onnx, openvino or onnx-int8
-    # (signhunter.detect.runtime); anchors, NMS, the classifier and the offsets stay in torch
-    runtime: str = "torch"
+    # what runs the dense part (backbone, FPN, heads): auto, torch, onnx, openvino or onnx-int8
+    # (signhunter.detect.runtime; auto: openvino on the CPU where installed, else torch);
+    # anchors, NMS, the classifier and the offsets stay in torch
+    runtime: str = "auto"
+    # the torch runtime's arithmetic: fp32, or mixed precision under torch.autocast (fp16 on a
+    # GPU, bf16 on a GPU or the CPU); the head outputs are decoded in float32 either way
+    precision: str = "fp32"
     # the survey's camera (signhunter.detect.camera): a camera.json, else a horizontal field of
     # view in degrees, else each segment's EXIF, else the trained camera (65 deg across the width)
     camera_file: str | None = None
@@ -247,6 +254,8 @@ class DetectConfig:
         from signhunter.detect.runtime import runtime_by_name
 
         runtime_by_name(self.runtime)
+        if self.precision not in PRECISIONS:
+            raise unknown_name("precision", self.precision, PRECISIONS)
         if not 0.0 <= self.score_threshold <= 1.0:
             raise ConfigError(f"score threshold {self.score_threshold}: expected 0 to 1")
         if self.batch_size < 1 or self.chunk_frames < 1 or self.num_workers < 0:

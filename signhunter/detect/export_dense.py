@@ -13,7 +13,7 @@ An export is a file beside a small JSON header (``dense.onnx`` + ``dense.onnx.js
 sha256 of the ``model.safetensors`` it was made from and the input's shape policy (batch,
 height and width dynamic). :func:`find_export` refuses, in one line, a header of another
 version or of other weights; nothing is ever unpickled (ONNX and OpenVINO files are graphs and
-tensors). ``onnx`` and ``openvino`` are optional (``pip install 'signhunter[runtime]'``) and
+tensors). ``onnx`` and ``openvino`` are dependencies, ``onnxruntime`` the ``runtime`` extra; all are
 imported only when an export or a session is made.
 """
 
@@ -39,7 +39,11 @@ INPUT = "images"
 OUTPUTS = ("cls_logits", "bbox_regression", "gps_regression")
 OPSET = 17
 SAMPLE_SHAPE = (1, 5, 256, 320)  # traced at this size; batch, height and width stay dynamic
-INSTALL = "pip install onnx onnxruntime openvino (the package's optional 'runtime' extra)"
+INSTALL = {  # how to get each package ``require`` may miss
+    "onnxruntime": "pip install 'signhunter[runtime]' (or pip install onnxruntime)",
+    "onnx": "pip install onnx (a dependency of signhunter: reinstall it)",
+    "openvino": "pip install openvino (a dependency of signhunter: reinstall it)",
+}
 
 
 def header_path(export: Path) -> Path:
@@ -54,7 +58,7 @@ def require(module: str, what: str):
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise ConfigError(f"{what} needs the {module} package: {INSTALL}") from None
+        raise ConfigError(f"{what} needs the {module} package: {INSTALL[module]}") from None
 
 
 def dense_module(model):

@@ -40,6 +40,7 @@ def run_key(
         json.dumps(
             [config.score_threshold, config.chunk_frames, list(classes), config.offsets]
             + ([config.runtime] if config.runtime != "torch" else [])  # its numerics differ
+            + ([config.precision] if config.precision != "fp32" else [])  # so do these
         ).encode()
     )
     for row in frames[

@@ -9,6 +9,9 @@ and the mapping back to original pixels, so detections differ between runtimes o
 dense part's numerics (the crop classifier and the offsets come after, in the stage).
 
 ``runtime_by_name(name)`` is the registry (``torch``, ``onnx``, ``openvino``, ``onnx-int8``);
+``auto``, the default, is :func:`resolve_runtime`: OpenVINO on the CPU where it is installed
+(the same detections as torch within 1e-4 px, 1.3-1.4x faster end to end, docs/benchmarks.md),
+torch elsewhere (a GPU, or no OpenVINO);
 :func:`load_runtime` makes one for a loaded model and its folder: the ONNX and OpenVINO ones use
 the folder's export (``signhunter export-model``) or, when it has none, one made once into the
 cache (:func:`export_dense.cached_dir`). ``onnxruntime`` and ``openvino`` are imported here
@@ -24,20 +27,30 @@ from signhunter.detect import export_dense as ex
 from signhunter.errors import ConfigError, ModelError
 from signhunter.modelio import sha256_of
 
-RUNTIMES = ("torch", "onnx", "openvino", "onnx-int8")
+RUNTIMES = ("auto", "torch", "onnx", "openvino", "onnx-int8")
 
 
 class TorchDense:
-    """The dense part run by torch itself (the reference; the model's own modules)."""
+    """The dense part run by torch itself (the reference; the model's own modules), in float32
+    or, with ``precision`` ``fp16``/``bf16``, under :func:`torch.autocast` on the batch's device
+    (mixed precision: convolutions in the half type, the outputs handed on in float32)."""
 
     name = "torch"
 
-    def __init__(self, model):
+    def __init__(self, model, precision: str = "fp32"):
         self.model = model
+        self.precision = precision
 
     def run(self, batch):
         m = self.model
-        return m.head(list(m.backbone(batch).values()))
+        if self.precision == "fp32":
+            return m.head(list(m.backbone(batch).values()))
+        import torch
+
+        dtype = torch.float16 if self.precision == "fp16" else torch.bfloat16
+        with torch.autocast(batch.device.type, dtype=dtype):
+            out = m.head(list(m.backbone(batch).values()))
+        return {k: v.float() for k, v in out.items()}
 
 
 class OnnxDense:
@@ -77,8 +90,8 @@ class OnnxInt8Dense(OnnxDense):
 
 class OpenVinoDense:
     """The OpenVINO IR export on OpenVINO's CPU plugin, float32 (no bf16 hint), ``threads``
-    inference threads (None or 0: its default); compiled once per input shape, so each
-    shape runs as a static graph."""
+    inference threads (None or 0: its default), threads not pinned to cores; compiled once per
+    input shape, so each shape runs as a static graph."""
 
     name = "openvino"
 
@@ -86,7 +99,14 @@ class OpenVinoDense:
         ov = ex.require("openvino", "--runtime openvino")
         self.core = ov.Core()
         self.path = path
-        self.config = {"INFERENCE_PRECISION_HINT": "f32", "PERFORMANCE_HINT": "LATENCY"}
+        # no pinning: OpenVINO would pin each process's threads to the first cores, so two
+        # 1-thread processes (Ray actors, or detect runs side by side) would share one core
+        # and run at half speed (benchmarks/ray_engine.py: 0.50x); alone it changes nothing
+        self.config = {
+            "INFERENCE_PRECISION_HINT": "f32",
+            "PERFORMANCE_HINT": "LATENCY",
+            "ENABLE_CPU_PINNING": False,
+        }
         if threads:
             self.config["INFERENCE_NUM_THREADS"] = int(threads)
         self.compiled: dict[tuple, object] = {}  # input shape -> infer request
@@ -129,8 +149,26 @@ _REGISTRY = {
 }
 
 
+def resolve_runtime(name: str, device: str = "cpu", precision: str = "fp32") -> str:
+    """The runtime ``name`` stands for on ``device``: itself, or for ``auto`` ``openvino`` on
+    the CPU in float32 when the openvino package is importable, else ``torch`` (a GPU, mixed
+    precision, no OpenVINO). Resolved before a run's key and metadata are written, so they name
+    what ran the network."""
+    import importlib.util
+
+    runtime_by_name(name)
+    if name != "auto":
+        return name
+    if device == "cpu" and precision == "fp32" and importlib.util.find_spec("openvino") is not None:
+        return "openvino"
+    return "torch"
+
+
 def runtime_by_name(name: str):
-    """The runtime class called ``name``; an unknown name is a one-line ConfigError."""
+    """The runtime class called ``name`` (``auto``: None, see :func:`resolve_runtime`); an
+    unknown name is a one-line ConfigError."""
+    if name == "auto":
+        return None
     try:
         return _REGISTRY[name]
     except KeyError:
@@ -147,14 +185,25 @@ def load_runtime(
     device: str = "cpu",
     cache_dir: Path | None = None,
     on_export: Callable[[Path], None] | None = None,
+    precision: str = "fp32",
 ):
     """The runtime ``name`` for ``model`` loaded from ``model_dir``. ``onnx`` / ``openvino`` /
     ``onnx-int8`` use the folder's export of these weights, else the cache's, else export
-    once into the cache first (``on_export(path)`` is told); they run on the CPU only."""
+    once into the cache first (``on_export(path)`` is told); they run on the CPU only.
+    ``auto`` is resolved first (:func:`resolve_runtime`); ``precision`` (fp16, bf16: mixed
+    precision) is the torch runtime's only."""
+    name = resolve_runtime(name, device, precision)
     cls = runtime_by_name(name)
     model = detector_of(model)
     if cls is TorchDense:
-        return TorchDense(model)
+        if precision == "fp16" and device == "cpu":
+            raise ConfigError("--precision fp16 runs on a GPU (--device cuda); on the CPU use bf16")
+        return TorchDense(model, precision)
+    if precision != "fp32":
+        raise ConfigError(
+            f"--precision {precision} is the torch runtime's: use --runtime torch "
+            f"(--runtime {name} runs in float32)"
+        )
     if device != "cpu":
         raise ConfigError(
             f"--runtime {name} runs on the CPU: use --device cpu (or --runtime torch)"
@@ -193,10 +242,25 @@ def detector_of(model):
 def run_model(model, dense, images) -> list[dict]:
     """``model(images)`` (a SignDetector or a detector alone) with the dense part run by the
     runtime ``dense`` (None: the model's own forward): the detector's outputs, relabelled by the
-    crop classifier of a two-stage model."""
+    crop classifier of a two-stage model. The same as :func:`finish_batch` of
+    :func:`dense_batch`, the two halves :mod:`signhunter.detect.overlap` runs side by side."""
     if dense is None:
         return model(images)
-    outputs = detect_batch(detector_of(model), dense, images)
+    return finish_batch(model, dense, images, dense_batch(model, dense, images))
+
+
+def dense_batch(model, dense, images):
+    """The first half of :func:`run_model`: ``(image_list, original sizes, head outputs)``,
+    the images prepared and the dense part run by ``dense``."""
+    image_list, original = prepare(detector_of(model), images)
+    return image_list, original, dense.run(image_list.tensors)
+
+
+def finish_batch(model, dense, images, dense_out) -> list[dict]:
+    """The second half of :func:`run_model`: the dense part's outputs decoded to detections
+    in original pixels, then relabelled by a two-stage model's crop classifier."""
+    image_list, original, head = dense_out
+    outputs = postprocess(detector_of(model), image_list, head, original, dense.name)
     classifier = getattr(model, "classifier", None)
     if classifier is not None:
         from signhunter.detect.sign_detector import relabel

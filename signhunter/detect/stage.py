@@ -2,7 +2,9 @@
 
 Input contract: ``frames`` is a FRAMES table (one row per image; ``roots[segment] / image`` is the
 file), ``model`` a :class:`~signhunter.detect.sign_detector.SignDetector` (or a detector alone)
-whose ``classes`` names its labels. Images are decoded in DataLoader worker processes; each kept
+whose ``classes`` names its labels. Images are decoded in DataLoader worker processes, and each
+batch's dense part runs beside the rest of the previous batch (:mod:`signhunter.detect.overlap`);
+each kept
 detection gets its box in original pixels, its label string, score, predicted camera-frame offset
 (metres) and, through ``geo.offset_to_position`` of the frame's camera pose, its ``lat, lon``.
 
@@ -220,12 +222,22 @@ def detect_survey(
     ``config.runtime`` names, every frame detected (:func:`detect`), and the images the reader
     skipped counted with those the detector could not decode. ``on_export(path)`` is told when
     a runtime's export is made."""
-    from signhunter.detect.runtime import load_runtime
+    from dataclasses import replace
+
+    from signhunter.detect.runtime import load_runtime, resolve_runtime
     from signhunter.detect.weights import load_model, model_fingerprint
 
+    runtime = resolve_runtime(config.runtime, config.device, config.precision)
+    config = replace(config, runtime=runtime)
     model, info = load_model(model_dir, device=config.device)
     dense = load_runtime(
-        config.runtime, model, info.path, config.threads, config.device, on_export=on_export
+        runtime,
+        model,
+        info.path,
+        config.threads,
+        config.device,
+        on_export=on_export,
+        precision=config.precision,
     )
     return detect(
         survey.frames,
@@ -266,12 +278,15 @@ def detect(
     from torch.utils.data import DataLoader
 
     from signhunter.detect import camera_offsets
-    from signhunter.detect.runtime import export_id, run_model
+    from signhunter.detect.overlap import overlapped
+    from signhunter.detect.runtime import TorchDense, detector_of, export_id
     from signhunter.detect.sign_detector import as_sign_detector
 
     export = export_id(dense)  # the exported network a runtime runs, in the run key
     key_id = part_files.run_key_id(model_id, export)
     model = as_sign_detector(model)
+    if dense is None:  # the model's own modules: its forward, bit for bit
+        dense = TorchDense(detector_of(model))
     two_stage = model.two_stage
     config, cameras = camera_offsets.detect_setup(frames, roots, model, config)
     offsets_of = camera_offsets.offsets_function(config, model.range_model, cameras)
@@ -324,19 +339,21 @@ def detect(
         # so the detector's own candidate threshold is set to it (faster, same table)
         model.detector.score_thresh = config.score_threshold
         current, cur_parts, cur_skipped = None, [], []
-        try:
+
+        def decoded():  # (batch, chunk) with the batch's decoded images, on the device
             for batch, c in zip(loader, batch_chunk, strict=False):
+                yield (batch, c), [img.to(device) for _, img, _ in batch if img is not None]
+
+        try:
+            for (batch, c), outputs in overlapped(model, dense, decoded()):
                 if c != current:
                     current, cur_parts, cur_skipped = c, [], []
-                good = [(i, img) for i, img, err in batch if img is not None]
+                good = [i for i, img, _ in batch if img is not None]
                 cur_skipped += [(paths[i], err) for i, img, err in batch if img is None]
                 if good:
-                    with torch.inference_mode():
-                        outputs = run_model(model, dense, [img.to(device) for _, img in good])
-                    rows = frames.iloc[[i for i, _ in good]]
                     cur_parts.append(
                         _rows(
-                            rows,
+                            frames.iloc[good],
                             outputs,
                             classes,
                             config.score_threshold,

@@ -47,7 +47,9 @@ class DetectActor:
 
         torch.set_num_threads(threads)
         model, info = load_model(model_dir, device=device)
-        self.dense = load_runtime(config.runtime, model, info.path, threads, device)
+        self.dense = load_runtime(
+            config.runtime, model, info.path, threads, device, precision=config.precision
+        )
         model.detector.score_thresh = config.score_threshold  # as detect() sets it
         self.model, self.config, self.device = model, config, device
         self.offsets_of = offsets_function(config, model.range_model, cameras)
@@ -103,11 +105,14 @@ class RayEngine(LocalEngine):
 
         from signhunter.detect import parts as pf
         from signhunter.detect.camera_offsets import detect_setup
-        from signhunter.detect.runtime import export_id, load_runtime
+        from signhunter.detect.runtime import export_id, load_runtime, resolve_runtime
         from signhunter.detect.stage import DetectSummary, finish, reader_skips
         from signhunter.detect.weights import load_model, model_fingerprint
         from signhunter.metadata import detect_metadata
 
+        # the actors run what the driver resolved (auto: openvino here on the CPU, else torch)
+        runtime = resolve_runtime(config.runtime, self.config.actor_device, config.precision)
+        config = replace(config, runtime=runtime)
         if self.config.actor_device == "cuda":
             if config.runtime != "torch":
                 raise ConfigError(
@@ -118,7 +123,9 @@ class RayEngine(LocalEngine):
         model, info = load_model(model_dir)  # here for its classes, offsets and a bad folder
         model_id, export = model_fingerprint(info.path), ""
         if config.runtime != "torch":  # the export made once here (a mismatched one refused)
-            dense = load_runtime(config.runtime, model, info.path, 1, "cpu", on_export=on_export)
+            dense = load_runtime(
+                config.runtime, model, info.path, 1, "cpu", on_export, config.precision
+            )
             export = export_id(dense)  # in the run key: the parts of one export only
         frames, roots = survey.frames.reset_index(drop=True), survey.roots
         config, cameras = detect_setup(frames, roots, model, config)

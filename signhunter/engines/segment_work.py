@@ -100,12 +100,16 @@ def job_rows(frames: pd.DataFrame, paths: list[str], job: Job) -> pd.DataFrame:
 
 def run_job(model, dense, rows: pd.DataFrame, config, offsets_of, device: str = "cpu"):
     """``(part, skipped)`` of one job's rows (:func:`job_rows`): every batch decoded and run
-    whole, the detections of the job's own frames kept, in frame order. ``model`` is a loaded
-    SignDetector in eval mode whose candidate threshold is ``config.score_threshold``."""
-    import torch
-
-    from signhunter.detect.runtime import run_model
+    whole (each dense part beside the previous batch's rest, as ``detect`` runs them:
+    :mod:`signhunter.detect.overlap`), the detections of the job's own frames kept, in frame
+    order. ``model`` is a loaded SignDetector in eval mode whose candidate threshold is
+    ``config.score_threshold``."""
+    from signhunter.detect.overlap import overlapped
+    from signhunter.detect.runtime import TorchDense, detector_of
     from signhunter.detect.stage import FrameImages, _rows
+
+    if dense is None:  # the model's own modules, as detect() runs them
+        dense = TorchDense(detector_of(model))
 
     rows = rows.sort_values(["batch", "row"], kind="stable").reset_index(drop=True)
     classes, two_stage = model.classes, model.two_stage
@@ -113,15 +117,17 @@ def run_job(model, dense, rows: pd.DataFrame, config, offsets_of, device: str = 
     images = FrameImages(rows["path"].tolist(), sizes)
     own = rows["own"].to_numpy(bool)
     parts, skipped = [], []
-    for _, idx in rows.groupby("batch", sort=True).indices.items():
-        decoded = [images[int(i)] for i in idx]
-        skipped += [(images.paths[i], err) for i, img, err in decoded if img is None and own[i]]
-        good = [(i, img) for i, img, _ in decoded if img is not None]
-        if not good:
-            continue
-        with torch.inference_mode():
-            outputs = run_model(model, dense, [img.to(device) for _, img in good])
-        kept = [(i, out) for (i, _), out in zip(good, outputs, strict=True) if own[i]]
+
+    def decoded():  # (good rows, their images on the device) of each batch, in order
+        nonlocal skipped
+        for _, idx in rows.groupby("batch", sort=True).indices.items():
+            got = [images[int(i)] for i in idx]
+            skipped += [(images.paths[i], err) for i, img, err in got if img is None and own[i]]
+            good = [(i, img) for i, img, _ in got if img is not None]
+            yield [i for i, _ in good], [img.to(device) for _, img in good]
+
+    for good, outputs in overlapped(model, dense, decoded()):
+        kept = [(i, out) for i, out in zip(good, outputs, strict=True) if own[i]]
         if kept:
             frame_rows = rows.iloc[[i for i, _ in kept]]
             outs = [out for _, out in kept]

@@ -96,7 +96,7 @@ def test_detect_refuses_an_export_of_other_weights(tiny, tmp_path):
 def test_unknown_names_are_answered(tiny, tmp_path):
     root, folder = tiny
     r = _detect(root, folder, tmp_path / "d.parquet", "--runtime", "tensorrt")
-    assert r.exit_code == 2 and "expected one of torch, onnx, openvino" in r.output
+    assert r.exit_code == 2 and "expected one of auto, torch, onnx, openvino" in r.output
     r = runner.invoke(build_app(), ["export-model", str(folder), "--format", "tflite"])
     assert r.exit_code == 2 and "expected one of onnx, openvino" in r.output
     r = runner.invoke(build_app(), ["export-model", str(folder), "--format", "openvino", "--int8"])

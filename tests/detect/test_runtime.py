@@ -83,10 +83,31 @@ def test_unknown_runtime_is_answered_with_the_names():
     from signhunter.detect.runtime import runtime_by_name
     from signhunter.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="expected one of torch, onnx, openvino"):
+    with pytest.raises(ConfigError, match="expected one of auto, torch, onnx, openvino"):
         runtime_by_name("tensorrt")
     with pytest.raises(ConfigError, match="unknown runtime 'tvm'"):
         DetectConfig(runtime="tvm")
+
+
+def test_auto_is_openvino_on_the_cpu_where_it_imports_and_torch_elsewhere(monkeypatch):
+    import importlib.util
+
+    from signhunter.detect.config import DetectConfig
+    from signhunter.detect.runtime import resolve_runtime
+    from signhunter.errors import ConfigError
+
+    assert DetectConfig().runtime == "auto"
+    assert resolve_runtime("auto", "cpu") == "openvino"  # make install installs it
+    assert resolve_runtime("auto", "cuda") == "torch"
+    for name in ("torch", "onnx", "openvino", "onnx-int8"):
+        assert resolve_runtime(name, "cpu") == name  # a named runtime is itself
+    with pytest.raises(ConfigError, match="unknown runtime 'tvm'"):
+        resolve_runtime("tvm")
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda n, *a: None if n == "openvino" else real(n, *a)
+    )
+    assert resolve_runtime("auto", "cpu") == "torch"  # a plain install without OpenVINO
 
 
 @pytest.mark.parametrize("size", [(120, 160), (101, 133), (257, 64)])
@@ -169,6 +190,9 @@ def test_openvino_gives_torchs_detections(shipped, onnx_runtime):
     ref = _reference(detector, crops)
     out = detect_batch(detector, ov, crops[:2]) + detect_batch(detector, ov, crops[2:])
     _assert_same_detections(ref, out)
+    # threads never pinned: two 1-thread processes pinned alike would share one core
+    for compiled, _ in ov.compiled.values():
+        assert compiled.get_property("ENABLE_CPU_PINNING") is False
 
 
 def _fake_folder(tmp_path, weights=b"weights", header_sha=None, version=1):
@@ -225,7 +249,7 @@ def test_without_the_package_the_runtime_says_how_to_install(tmp_path, monkeypat
 
     monkeypatch.setitem(sys.modules, "onnxruntime", None)  # import fails
     with pytest.raises(
-        ConfigError, match="needs the onnxruntime package: pip install onnx onnxruntime"
+        ConfigError, match=r"needs the onnxruntime package: pip install 'signhunter\[runtime\]'"
     ):
         load_runtime("onnx", tiny_model, tmp_path)
     with pytest.raises(ConfigError, match="runs on the CPU"):
@@ -253,3 +277,44 @@ def test_export_id_is_the_sha256_of_the_file_a_runtime_runs(onnx_runtime):
     dense, _, _ = onnx_runtime
     assert export_id(dense) == hashlib.sha256(dense.path.read_bytes()).hexdigest()
     assert export_id(None) == "" and export_id(TorchDense(object())) == ""
+
+
+def test_mixed_precision_runs_the_torch_dense_part_in_bf16_and_hands_on_float32(tiny_model):
+    import torch
+
+    from signhunter.detect.runtime import TorchDense, prepare
+
+    torch.manual_seed(2)
+    image_list, _ = prepare(tiny_model, [torch.rand(3, 120, 160), torch.rand(3, 96, 128)])
+    with torch.inference_mode():
+        full = TorchDense(tiny_model).run(image_list.tensors)
+        half = TorchDense(tiny_model, "bf16").run(image_list.tensors)
+    for k, ref in full.items():
+        assert half[k].dtype == torch.float32 and half[k].shape == ref.shape
+        assert not torch.equal(half[k], ref)  # it did run in bf16 (8 bits of mantissa)
+        # bf16 keeps about 3 significant digits: within a few per cent of the outputs' scale
+        assert float((half[k] - ref).abs().max()) <= 0.05 * float(ref.abs().max()) + 0.05
+
+
+def test_precision_is_checked_and_is_the_torch_runtimes_own(tmp_path, tiny_model):
+    from signhunter.detect.config import DetectConfig
+    from signhunter.detect.parts import run_key
+    from signhunter.detect.runtime import load_runtime, resolve_runtime
+    from signhunter.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown precision .int4.: expected one of bf16, fp16, fp32"):
+        DetectConfig(precision="int4")
+    with pytest.raises(ConfigError, match="fp16 runs on a GPU"):
+        load_runtime("torch", tiny_model, tmp_path, precision="fp16")
+    with pytest.raises(ConfigError, match="is the torch runtime's"):
+        load_runtime("openvino", tiny_model, tmp_path, precision="bf16")
+    assert resolve_runtime("auto", "cpu", "bf16") == "torch"  # mixed precision: torch
+    assert load_runtime("auto", tiny_model, tmp_path, precision="bf16").precision == "bf16"
+    import pandas as pd
+
+    frames = pd.DataFrame(
+        {"segment": ["s"], "image": ["a.jpg"], "frame": [0], "camera_lat": [0.0],
+         "camera_lon": [0.0], "camera_heading": [0.0]}
+    )  # fmt: skip
+    fp32 = run_key(frames, "m", DetectConfig(runtime="torch"), ["a"])
+    assert run_key(frames, "m", DetectConfig(runtime="torch", precision="bf16"), ["a"]) != fp32
