@@ -44,6 +44,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, nargs="+", default=[15, 60])
     ap.add_argument("--width", type=int, default=960)
     ap.add_argument("--height", type=int, default=540)
+    ap.add_argument("--runtime", default="auto")
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -57,11 +58,25 @@ def main() -> None:
             )  # fmt: skip
             out = Path(tmp) / f"d{n}.parquet"
             mb = peak_rss_mb(
-                ["detect", str(world), "-o", str(out), "--workers", "0", "--threads", "1"]
+                [
+                    "detect",
+                    str(world),
+                    "-o",
+                    str(out),
+                    "--workers",
+                    "0",
+                    "--threads",
+                    "1",
+                    "--runtime",
+                    args.runtime,
+                ]  # fmt: skip
             )
             rows.append((n, mb))
     base = rows[0][1]
-    print(f"| frames ({args.width}x{args.height}) | peak RSS of detect | against {rows[0][0]} |")
+    print(
+        f"| frames ({args.width}x{args.height}), --runtime {args.runtime} | peak RSS of detect "
+        f"| against {rows[0][0]} |"
+    )
     print("|---|---|---|")
     for n, mb in rows:
         print(f"| {n} | {mb:.0f} MB | {mb / base:.2f}x |")

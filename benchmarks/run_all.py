@@ -25,8 +25,8 @@ COMMANDS = [
     ],
     [sys.executable, "-m", "benchmarks.bench_classifier", "--threads", "1"],
     [sys.executable, "benchmarks/bench_track.py"],
-    [sys.executable, "-m", "benchmarks.detect_memory", "--frames", "10", "40"],
-    [sys.executable, "-m", "benchmarks.ray_engine", "--segments", "4", "--frames", "10"],
+    [sys.executable, "-m", "benchmarks.detect_memory", "--frames", "40", "200"],
+    [sys.executable, "-m", "benchmarks.ray_engine", "--segments", "8", "--frames", "80"],
     [
         sys.executable,
         "-m",
@@ -57,10 +57,11 @@ COMMANDS = [
         "--threads",
         "1",
         "--runtimes",
+        "auto",
         "torch",
-        "openvino",
         "onnx-int8",
     ],
+    [sys.executable, "-m", "benchmarks.detect_overlap", "--threads", "2"],
     [sys.executable, "-m", "benchmarks.end_to_end", "--world", "data/test"],
 ]
 

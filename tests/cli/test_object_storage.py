@@ -29,6 +29,9 @@ def s3(tmp_path_factory):
     }
     saved = {k: os.environ.get(k) for k in env}
     os.environ.update(env)
+    import logging
+
+    logging.getLogger("werkzeug").disabled = True  # the server's request log, not ours
     server = moto_server.ThreadedMotoServer(ip_address="127.0.0.1", port=0, verbose=False)
     server.start()
     try:
@@ -43,6 +46,7 @@ def s3(tmp_path_factory):
         yield f"s3://signs/2025/survey?{query}", root
     finally:
         server.stop()
+        logging.getLogger("werkzeug").disabled = False
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
