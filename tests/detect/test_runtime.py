@@ -302,7 +302,7 @@ def test_precision_is_checked_and_is_the_torch_runtimes_own(tmp_path, tiny_model
     from signhunter.detect.runtime import load_runtime, resolve_runtime
     from signhunter.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="unknown precision .int4.: expected one of bf16, fp16, fp32"):
+    with pytest.raises(ConfigError, match="precision .int4.: expected one of bf16, fp16, fp32"):
         DetectConfig(precision="int4")
     with pytest.raises(ConfigError, match="fp16 runs on a GPU"):
         load_runtime("torch", tiny_model, tmp_path, precision="fp16")
