@@ -117,16 +117,9 @@ def detect_command(
 
     console = stderr_console()
     out = resolve_output(output, "detections")
+    shared = (score_threshold, transform, offsets, workers, device, threads, runtime, camera, hfov)
     config = detect_config(
-        score_threshold,
-        transform,
-        offsets,
-        workers,
-        device,
-        threads,
-        runtime,
-        camera,
-        hfov,
+        *shared,
         batch_size=batch_size,
         precision=precision,
         chunk_frames=chunk,

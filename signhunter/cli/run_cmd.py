@@ -105,19 +105,9 @@ def run_command(
     from signhunter.evaluate.config import EvaluateConfig
     from signhunter.pipeline import run_pipeline
 
+    shared = (score_threshold, transform, offsets, workers, device, threads, runtime, camera, hfov)
     config = RunConfig(
-        detect=detect_config(
-            score_threshold,
-            transform,
-            offsets,
-            workers,
-            device,
-            threads,
-            runtime,
-            camera,
-            hfov,
-            precision=precision,
-        ),
+        detect=detect_config(*shared, precision=precision),
         track=replace(
             _D.track, method=tracker, model_dir=None if similarity is None else str(similarity)
         ),
