@@ -27,12 +27,15 @@ def overlapped(
 ) -> Iterator[tuple[Any, list[dict]]]:
     """``(item, outputs)`` for each ``(item, images)`` of ``batches``, in their order, where
     ``outputs`` is :func:`~signhunter.detect.runtime.run_model` of the images (``[]`` for none).
-    ``item`` is the caller's, passed through untouched. An error in either half is raised here,
-    at its batch; the worker is shut down however the loop ends."""
+    ``item`` is the caller's, passed through untouched; ``dense`` None runs the model's own
+    modules (:class:`~signhunter.detect.runtime.TorchDense`: its forward, bit for bit). An error
+    in either half is raised here, at its batch; the worker is shut down however the loop ends."""
     import torch
 
-    from signhunter.detect.runtime import dense_batch, finish_batch
+    from signhunter.detect.runtime import TorchDense, dense_batch, detector_of, finish_batch
 
+    if dense is None:
+        dense = TorchDense(detector_of(model))
     threads = torch.get_num_threads()
 
     def start() -> None:  # the worker thread: torch's thread count as the caller's

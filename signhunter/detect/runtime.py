@@ -10,7 +10,7 @@ dense part's numerics (the crop classifier and the offsets come after, in the st
 
 ``runtime_by_name(name)`` is the registry (``torch``, ``onnx``, ``openvino``, ``onnx-int8``);
 ``auto``, the default, is :func:`resolve_runtime`: OpenVINO on the CPU where it is installed
-(the same detections as torch within 1e-4 px, 1.3-1.4x faster end to end, docs/benchmarks.md),
+(the same detections as torch within 4e-4 px, 1.3-1.4x faster end to end, docs/benchmarks.md),
 torch elsewhere (a GPU, or no OpenVINO);
 :func:`load_runtime` makes one for a loaded model and its folder: the ONNX and OpenVINO ones use
 the folder's export (``signhunter export-model``) or, when it has none, one made once into the

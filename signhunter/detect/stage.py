@@ -3,10 +3,10 @@
 Input contract: ``frames`` is a FRAMES table (one row per image; ``roots[segment] / image`` is the
 file), ``model`` a :class:`~signhunter.detect.sign_detector.SignDetector` (or a detector alone)
 whose ``classes`` names its labels. Images are decoded in DataLoader worker processes, and each
-batch's dense part runs beside the rest of the previous batch (:mod:`signhunter.detect.overlap`);
-each kept
-detection gets its box in original pixels, its label string, score, predicted camera-frame offset
-(metres) and, through ``geo.offset_to_position`` of the frame's camera pose, its ``lat, lon``.
+batch's dense part runs beside the rest of the previous batch (:mod:`signhunter.detect.overlap`).
+Each kept detection gets its box in original pixels, its label string, score, predicted
+camera-frame offset (metres) and, through ``geo.offset_to_position`` of the frame's camera pose,
+its ``lat, lon``.
 
 Resuming: with a ``work_dir`` the frames are cut into chunks of ``chunk_frames``; each finished
 chunk is written there as a part file (:mod:`signhunter.detect.parts`). A later call with the
@@ -279,14 +279,12 @@ def detect(
 
     from signhunter.detect import camera_offsets
     from signhunter.detect.overlap import overlapped
-    from signhunter.detect.runtime import TorchDense, detector_of, export_id
+    from signhunter.detect.runtime import export_id
     from signhunter.detect.sign_detector import as_sign_detector
 
     export = export_id(dense)  # the exported network a runtime runs, in the run key
     key_id = part_files.run_key_id(model_id, export)
     model = as_sign_detector(model)
-    if dense is None:  # the model's own modules: its forward, bit for bit
-        dense = TorchDense(detector_of(model))
     two_stage = model.two_stage
     config, cameras = camera_offsets.detect_setup(frames, roots, model, config)
     offsets_of = camera_offsets.offsets_function(config, model.range_model, cameras)

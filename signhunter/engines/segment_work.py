@@ -105,11 +105,7 @@ def run_job(model, dense, rows: pd.DataFrame, config, offsets_of, device: str = 
     order. ``model`` is a loaded SignDetector in eval mode whose candidate threshold is
     ``config.score_threshold``."""
     from signhunter.detect.overlap import overlapped
-    from signhunter.detect.runtime import TorchDense, detector_of
     from signhunter.detect.stage import FrameImages, _rows
-
-    if dense is None:  # the model's own modules, as detect() runs them
-        dense = TorchDense(detector_of(model))
 
     rows = rows.sort_values(["batch", "row"], kind="stable").reset_index(drop=True)
     classes, two_stage = model.classes, model.two_stage
@@ -119,10 +115,9 @@ def run_job(model, dense, rows: pd.DataFrame, config, offsets_of, device: str = 
     parts, skipped = [], []
 
     def decoded():  # (good rows, their images on the device) of each batch, in order
-        nonlocal skipped
         for _, idx in rows.groupby("batch", sort=True).indices.items():
             got = [images[int(i)] for i in idx]
-            skipped += [(images.paths[i], err) for i, img, err in got if img is None and own[i]]
+            skipped.extend((images.paths[i], e) for i, img, e in got if img is None and own[i])
             good = [(i, img) for i, img, _ in got if img is not None]
             yield [i for i, _ in good], [img.to(device) for _, img in good]
 
