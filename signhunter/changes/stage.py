@@ -29,8 +29,17 @@ from signhunter.tables import SIGNS, to_arrow, to_pandas
 
 _YEAR = re.compile(r"^(\d{4})$")
 # beyond the declared columns: the segment names in each survey, the aligned displacement
-# (metres east/north) and the combined per-axis sigma of a pair
-EXTRA_COLUMNS = ("old_segment", "new_segment", "east_m", "north_m", "sigma_m")
+# (metres east/north), the combined per-axis sigma of a pair and, for an unchanged sign, the
+# position both surveys give it together (:func:`fused_position`)
+EXTRA_COLUMNS = (
+    "old_segment",
+    "new_segment",
+    "east_m",
+    "north_m",
+    "sigma_m",
+    "fused_lat",
+    "fused_lon",
+)
 
 
 def road_of(segment: str) -> str:
@@ -86,8 +95,40 @@ class ChangesSummary:
         return any(n for k, n in self.uncertainty.items() if k != SOURCES[0])
 
 
+def fused_position(o, n, cov_o: np.ndarray, cov_n: np.ndarray) -> tuple[float, float]:
+    """Where two surveys put one unchanged sign together: the mean of the two positions, each
+    weighted by the inverse of its covariance (east/north m^2).
+
+    The surveys' own positions are used, not the aligned one: each year's GPS error is its
+    own, so the two are independent measurements of the sign and their mean is better than
+    either (docs/changes.md, "Two surveys, one position"); the alignment only says how far the
+    two disagree.
+    """
+    lat0, lon0 = float(o["lat"]), float(o["lon"])
+    k = HAVERSINE_R * np.cos(np.radians(lat0))
+    x_n = np.array(
+        [
+            np.radians((float(n["lon"]) - lon0 + 180.0) % 360.0 - 180.0) * k,
+            np.radians(float(n["lat"]) - lat0) * HAVERSINE_R,
+        ]
+    )
+    w_o, w_n = np.linalg.inv(cov_o), np.linalg.inv(cov_n)
+    e, north = np.linalg.solve(w_o + w_n, w_n @ x_n)
+    lat = lat0 + np.degrees(north / HAVERSINE_R)
+    lon = (lon0 + np.degrees(e / k) + 180.0) % 360.0 - 180.0
+    return float(lat), float(lon)
+
+
 def _row(
-    road, change, o=None, n=None, d2=np.nan, disp=(np.nan, np.nan), sigma=np.nan, shift=(0, 0)
+    road,
+    change,
+    o=None,
+    n=None,
+    d2=np.nan,
+    disp=(np.nan, np.nan),
+    sigma=np.nan,
+    shift=(0, 0),
+    fused=(np.nan, np.nan),
 ):
     lat = n["lat"] if n is not None else o["lat"]
     lon = n["lon"] if n is not None else o["lon"]
@@ -116,6 +157,8 @@ def _row(
         "east_m": float(disp[0]),
         "north_m": float(disp[1]),
         "sigma_m": float(sigma),
+        "fused_lat": float(fused[0]),
+        "fused_lon": float(fused[1]),
     }
 
 
@@ -125,7 +168,7 @@ def _frame(rows: list[dict]) -> pd.DataFrame:
         df[c] = df[c].astype("Int64")
     for c in ("old_lat", "old_lon", "new_lat", "new_lon", "lat", "lon", "distance_m", "d2"):
         df[c] = df[c].astype(np.float64)
-    for c in ("east_m", "north_m", "sigma_m"):
+    for c in ("east_m", "north_m", "sigma_m", "fused_lat", "fused_lon"):
         df[c] = df[c].astype(np.float64)
     for c in ("segment", "change", "old_label", "new_label", "old_segment", "new_segment"):
         df[c] = df[c].astype(object)
@@ -219,6 +262,9 @@ def detect_changes(
                 "pairs": p.align_pairs,
             }
         for k, (i, j) in enumerate(zip(p.rows, p.cols, strict=True)):
+            fused = (np.nan, np.nan)
+            if p.change[k] == "unchanged":
+                fused = fused_position(o.iloc[i], n.iloc[j], cov_old[io[i]], cov_new[jn[j]])
             rows.append(
                 _row(
                     road,
@@ -229,6 +275,7 @@ def detect_changes(
                     p.displacement[k],
                     p.sigma_m[k],
                     p.shift,
+                    fused,
                 )
             )
         rows += [

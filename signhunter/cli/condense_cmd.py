@@ -41,8 +41,20 @@ def condense_command(
     stitch_radius: float = typer.Option(
         _D.stitch_radius_m,
         "--stitch-radius",
-        help="Tracks of one label whose signs are this close (m) and never share a frame are "
-        "one sign (0: off).",
+        help="Tracks whose signs are this close (m) and that never share a frame (labels of "
+        "one MUTCD series), or whose boxes overlap in every shared frame, are one sign (0: off).",
+    ),
+    stitch_series: bool = typer.Option(
+        _D.stitch_series,
+        "--stitch-series/--stitch-same-label",
+        help="Stitch tracks whose labels are of one MUTCD series (D10-1 and D10-2), or only "
+        "those of one label.",
+    ),
+    stitch_overlap: float = typer.Option(
+        _D.stitch_overlap_iou,
+        "--stitch-overlap",
+        help="Tracks whose boxes overlap by this IoU in every frame they share are one sign "
+        "boxed twice (0: tracks that share a frame are never stitched).",
     ),
     sign_filter: str = sign_filter_option(
         _D.sign_filter,
@@ -90,6 +102,8 @@ def condense_command(
         min_angle_deg=min_angle,
         max_range_m=max_range,
         stitch_radius_m=stitch_radius,
+        stitch_series=stitch_series,
+        stitch_overlap_iou=stitch_overlap,
         sign_filter=sign_filter,
         confidence_model=confidence_model,
         min_confidence=min_confidence,

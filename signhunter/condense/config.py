@@ -37,6 +37,10 @@ class CondenseConfig:
     # defaults"): stitching 8 m and dropping single sightings under 0.5 took the end-to-end F1
     # there from 0.70 to 0.77 (geometric tracker; learned 0.66 to 0.76)
     stitch_radius_m: float = 8.0
+    # chosen on data/val and data/val2 (docs/results.md, "Duplicates"): joining one MUTCD
+    # series and tracks boxed on top of each other took the pooled F1 from 0.859 to 0.871
+    stitch_series: bool = True
+    stitch_overlap_iou: float = 0.5
     # confidence, not count: cross-validated by segment over 12 annotated segments no model was
     # trained on, with the shipped detector, the learned confidence at its own threshold gave
     # F1 0.819 against the count rule's 0.791 (docs/condense.md, benchmarks/sign_filters.py)
@@ -79,6 +83,10 @@ class CondenseConfig:
         if not (math.isfinite(self.stitch_radius_m) and self.stitch_radius_m >= 0):
             raise ConfigError(
                 f"condense: stitch_radius_m must be >= 0, got {self.stitch_radius_m!r}"
+            )
+        if not (math.isfinite(self.stitch_overlap_iou) and 0 <= self.stitch_overlap_iou <= 1):
+            raise ConfigError(
+                f"condense: stitch_overlap_iou must be in [0, 1], got {self.stitch_overlap_iou!r}"
             )
         if self.sign_filter not in SIGN_FILTERS:
             raise unknown_name("sign filter", self.sign_filter, SIGN_FILTERS)

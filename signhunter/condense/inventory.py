@@ -40,7 +40,8 @@ Beyond the paper. After condensing and the sign filter, every sign gets (docs/co
     so that the 90 % ellipse (Mahalanobis d^2 <= -2 ln 0.1) holds the true position 90 % of
     the time.
 ``post_id``, ``slot``
-    Signs on one post (:mod:`signhunter.condense.posts`).
+    Signs on one post (:mod:`signhunter.condense.posts`). They share one position
+    (:func:`share_post_positions`), so ``lat``/``lon`` change for them here.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ from signhunter.condense.base import Track
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.weighted import detection_weights
 from signhunter.errors import ModelError
-from signhunter.geo import local_en
+from signhunter.geo import local_en, local_en_inverse
 
 INVENTORY_FILE = "condense/inventory.json"  # in signhunter/weights (package data)
 FACING_MODELS = ("heading", "bearing")
@@ -266,4 +267,44 @@ def add_inventory(
         out[name] = extra[name]
     post_id, slot = group_posts(tracks, out, params)
     out["post_id"], out["slot"] = post_id, slot
+    share_post_positions(out, params)
     return out.astype({k: v for k, v in INVENTORY_COLUMNS.items() if v != "object"})
+
+
+def share_post_positions(signs: pd.DataFrame, params: InventoryParams) -> None:
+    """Give the members of each post one position, in place (module docstring, ``post_id``).
+
+    The post's position is the information-weighted mean of its members' own positions, each
+    weighted by the inverse of its covariance less the camera GPS share (``ellipse_scale *
+    gps_sigma_m**2`` on both axes: the members were seen from the same frames, so that share is
+    common to them and says nothing about which member is better placed). Each member keeps
+    its own covariance, grown by its displacement d (``ellipse_scale * d d^T``): the members'
+    errors are correlated, so the information of the mean would claim too much.
+    """
+    if signs.empty:
+        return
+    gps = params.ellipse_scale * params.gps_sigma_m**2 * np.eye(2)
+    for idx in signs.groupby("post_id", sort=False).indices.values():
+        if len(idx) < 2:
+            continue
+        rows = signs.iloc[idx]
+        lat0, lon0 = float(rows["lat"].iloc[0]), float(rows["lon"].iloc[0])
+        east, north = local_en(lat0, lon0, rows["lat"].to_numpy(), rows["lon"].to_numpy())
+        x = np.stack([np.asarray(east, np.float64), np.asarray(north, np.float64)], axis=1)
+        cov = np.stack(
+            [
+                rows[c].to_numpy(np.float64)
+                for c in ("cov_ee_m2", "cov_en_m2", "cov_en_m2", "cov_nn_m2")
+            ],
+            axis=1,
+        ).reshape(-1, 2, 2)
+        info = np.linalg.inv(cov - gps + 1e-6 * np.eye(2))
+        centre = np.linalg.solve(info.sum(axis=0), np.einsum("kij,kj->i", info, x))
+        lat, lon = local_en_inverse(lat0, lon0, float(centre[0]), float(centre[1]))
+        d = centre[None, :] - x
+        grown = cov + params.ellipse_scale * d[:, :, None] * d[:, None, :]
+        at = signs.index[idx]
+        signs.loc[at, "lat"], signs.loc[at, "lon"] = float(lat), float(lon)
+        signs.loc[at, "cov_ee_m2"] = grown[:, 0, 0]
+        signs.loc[at, "cov_en_m2"] = grown[:, 0, 1]
+        signs.loc[at, "cov_nn_m2"] = grown[:, 1, 1]

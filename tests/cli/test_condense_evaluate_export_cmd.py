@@ -120,6 +120,21 @@ def test_condense_file_to_file(runner, app, tmp_path, method):
     assert signs.attrs["signhunter"]["condense"]["method"] == method
 
 
+def test_condense_stitch_options_reach_the_stage(runner, app, tmp_path):
+    write_table(tracks_frame(), tmp_path / "tracks.parquet", "tracks")
+    out = tmp_path / "signs.parquet"
+    args = ["condense", str(tmp_path / "tracks.parquet"), "-o", str(out)]
+    r = runner.invoke(app, [*args, "--stitch-same-label", "--stitch-overlap", "0.3"])
+    assert r.exit_code == 0, r.output
+    used = read_table(out, "signs").attrs["signhunter"]["condense"]
+    assert (used["stitch_series"], used["stitch_overlap_iou"]) == (False, 0.3)
+    r = runner.invoke(app, args)
+    used = read_table(out, "signs").attrs["signhunter"]["condense"]
+    assert (used["stitch_series"], used["stitch_overlap_iou"]) == (True, 0.5)
+    r = runner.invoke(app, [*args, "--stitch-overlap", "2"])
+    assert r.exit_code != 0 and "stitch_overlap_iou must be in [0, 1]" in r.output
+
+
 def test_shell_pipeline_condense_then_evaluate_through_stdio(runner, app, tmp_path):
     # signhunter condense < tracks | signhunter evaluate --truth annotations.parquet
     tracks = parquet_bytes(tracks_frame(), "tracks", tmp_path)

@@ -15,6 +15,7 @@ from signhunter.condense.inventory import (
     add_inventory,
     label_vote,
     load_inventory,
+    share_post_positions,
     sign_fields,
 )
 from signhunter.condense.posts import group_posts
@@ -165,6 +166,29 @@ def test_a_post_behind_another_is_told_apart_by_its_range(make_track):
     t[1]["forward_m"] = t[0]["forward_m"] * 1.4  # 0.4 <= 0.5: one post
     tracks = pd.concat(t, ignore_index=True)
     assert group_posts(tracks, signs, apart)[0].tolist() == [0, 0]
+
+
+def test_the_signs_of_one_post_share_its_position():
+    # two members of post 0, 2 m apart east, their own covariances (less the GPS share k g^2 =
+    # 0.5 * 2^2 = 2 on both axes) 1 and 3 m^2 east, 2 m^2 north: the information-weighted east
+    # is (0 / 1 + 2 / 3) / (1 / 1 + 1 / 3) = 0.5 m, the north 0 (both at 0); each keeps its own
+    # covariance grown by k d^2 east: 3 + 0.5 * 0.25 = 3.125 and 5 + 0.5 * 2.25 = 6.125. A
+    # sign alone on post 1 is left where it is.
+    params = InventoryParams(gps_sigma_m=2.0, ellipse_scale=0.5)
+    signs = _signs(pd.DataFrame(), {1: (0, 0), 2: (2, 0), 3: (9, 9)})
+    signs["post_id"] = [0, 0, 1]
+    signs["cov_ee_m2"] = [3.0, 5.0, 4.0]
+    signs["cov_en_m2"] = 0.0
+    signs["cov_nn_m2"] = [4.0, 4.0, 4.0]
+    alone = signs.loc[2, ["lat", "lon"]].tolist()
+    share_post_positions(signs, params)
+    lat, lon = local_en_inverse(LAT0, LON0, 0.5, 0.0)
+    for k in (0, 1):
+        assert signs.loc[k, "lat"] == pytest.approx(float(lat), abs=1e-9)
+        assert signs.loc[k, "lon"] == pytest.approx(float(lon), abs=1e-9)
+    assert signs["cov_ee_m2"].tolist() == pytest.approx([3.125, 6.125, 4.0], abs=1e-5)
+    assert signs["cov_nn_m2"].tolist() == pytest.approx([4.0, 4.0, 4.0], abs=1e-5)
+    assert signs.loc[2, ["lat", "lon"]].tolist() == alone
 
 
 def test_add_inventory_on_no_signs_adds_the_columns():

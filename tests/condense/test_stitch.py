@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.stage import condense
-from signhunter.condense.stitch import stitch_tracks
+from signhunter.condense.stitch import label_series, stitch_tracks
 from signhunter.errors import ConfigError
 
 
@@ -22,15 +23,19 @@ def _frames(df, first):
 @pytest.fixture
 def broken(make_track):
     """Track 1 (frames 0-2) and track 5 (frames 4-5) see one sign at (5, 40); track 2 sees a
-    sign 3 m away in frame 1 too (a second sign, as on an assembly); track 3 has another label;
-    track 4 is a sign 30 m on."""
+    sign 3 m away in frame 1 too, boxed below track 1's (a second sign, as on an assembly);
+    track 3 has a label of another series; track 4 is a sign 30 m on."""
     cams = [(0, 0), (0, 7), (0, 14)]
+    second = _frames(make_track(cams[1:2], (5.0, 43.0), track_id=2, first_detection_id=20), 1)
+    second[["y1", "y2"]] = np.float32([130, 150])
+    other = make_track(cams, (5.0, 40.5), track_id=3, labels=["W1-1"] * 3, first_detection_id=30)
+    other[["x1", "x2"]] = np.float32([200, 220])  # beside track 1's boxes
     return pd.concat(
         [
             make_track(cams, (5.0, 40.0), track_id=1),
             _frames(make_track(cams[:2], (5.0, 41.0), track_id=5, first_detection_id=10), 4),
-            _frames(make_track(cams[1:2], (5.0, 43.0), track_id=2, first_detection_id=20), 1),
-            make_track(cams, (5.0, 40.5), track_id=3, labels=["W1-1"] * 3, first_detection_id=30),
+            second,
+            other,
             make_track(cams, (5.0, 70.0), track_id=4, first_detection_id=40),
         ],
         ignore_index=True,
@@ -43,7 +48,7 @@ def test_tracks_of_one_sign_that_never_share_a_frame_are_stitched(broken):
     ids = out.groupby("detection_id")["track_id"].first()
     assert set(ids[ids.index < 20]) == {1}  # track 5 joined track 1 (the smaller id)
     assert set(ids[(ids.index >= 20) & (ids.index < 30)]) == {2}  # shares frame 1 with 1
-    assert set(ids[(ids.index >= 30) & (ids.index < 40)]) == {3}  # another label
+    assert set(ids[(ids.index >= 30) & (ids.index < 40)]) == {3}  # another series, beside
     assert set(ids[ids.index >= 40]) == {4}  # 30 m away
     signs = condense(broken, CondenseConfig(stitch_radius_m=5.0, sign_filter="none")).table
     assert sorted(signs["sign_id"]) == [1, 2, 3, 4]
@@ -59,12 +64,56 @@ def test_stitching_is_on_by_default_and_off_at_radius_zero(broken):
 
 
 def test_a_chain_is_refused_when_the_joined_tracks_would_share_a_frame(make_track):
-    # 1 (frame 0) and 2 (frame 1) join first (closest); 3 (frame 1 too) may not join them
+    # 1 (frame 0) and 2 (frame 1) join first (closest); 3 (frame 1 too, boxed below 2) may
+    # not join them
     a = make_track([(0, 0)], (5.0, 40.0), track_id=1)
     b = _frames(make_track([(0, 0)], (5.0, 40.5), track_id=2, first_detection_id=1), 1)
     c = _frames(make_track([(0, 0)], (5.0, 41.5), track_id=3, first_detection_id=2), 1)
+    c[["y1", "y2"]] = np.float32([130, 150])  # below b's box: another sign
     out, joins = stitch_tracks(pd.concat([a, b, c]), CondenseConfig(stitch_radius_m=5.0))
     assert joins == 1 and sorted(out["track_id"]) == [1, 1, 3]
+
+
+def test_labels_of_one_series_stitch_other_series_never(make_track):
+    # D10-2 (frames 0-1) and D10-3 (frames 3-4), 1 m apart, never together: the mile marker's
+    # digit misread, one sign; R1-1 and R1-2 are one series too; D10-2 and D3-1 are not
+    cams = [(0, 0), (0, 7)]
+
+    def pair(first, second):
+        a = make_track(cams, (5.0, 40.0), track_id=1, labels=[first] * 2)
+        b = _frames(make_track(cams, (5.0, 41.0), track_id=2, labels=[second] * 2,
+                               first_detection_id=10), 3)  # fmt: skip
+        return pd.concat([a, b], ignore_index=True)
+
+    assert stitch_tracks(pair("D10-2", "D10-3"), CondenseConfig())[1] == 1
+    assert stitch_tracks(pair("R1-1", "R1-2"), CondenseConfig())[1] == 1
+    assert stitch_tracks(pair("D10-2", "D3-1"), CondenseConfig())[1] == 0
+    assert stitch_tracks(pair("D10-2", "D10-3"), CondenseConfig(stitch_series=False))[1] == 0
+    assert [label_series(x) for x in ("D10-2", "R2-125", "VD-062", "stop")] == [
+        "D10",
+        "R2",
+        "VD",
+        "stop",
+    ]
+
+
+def test_one_sign_boxed_twice_in_a_frame_is_stitched_whatever_its_labels(make_track):
+    # track 2 shares frame 1 with track 1; its box there is track 1's shifted 4 px right:
+    # IoU = 16 x 20 / (2 x 400 - 320) = 320 / 480 = 0.667 >= 0.5: one sign boxed twice,
+    # though it reads W1-1. Shifted 10 px: 200 / 600 = 0.333 < 0.5: two signs. At 0: never.
+    cams = [(0, 0), (0, 7), (0, 14)]
+    a = make_track(cams, (5.0, 40.0), track_id=1)
+
+    def twice(shift):
+        b = _frames(make_track(cams[1:2], (5.0, 40.5), track_id=2, labels=["W1-1"],
+                               first_detection_id=10), 1)  # fmt: skip
+        b[["x1", "x2"]] = np.float32([100 + shift, 120 + shift])
+        return pd.concat([a, b], ignore_index=True)
+
+    assert stitch_tracks(twice(4), CondenseConfig())[1] == 1
+    assert stitch_tracks(twice(10), CondenseConfig())[1] == 0
+    assert stitch_tracks(twice(4), CondenseConfig(stitch_overlap_iou=0.0))[1] == 0
+    assert stitch_tracks(twice(4), CondenseConfig(stitch_overlap_iou=0.7))[1] == 0
 
 
 def test_doubtful_single_sightings_are_dropped(make_track):
@@ -91,6 +140,7 @@ def test_doubtful_single_sightings_are_dropped(make_track):
         ("min_detections", 0),
         ("single_min_score", 1.5),
         ("min_confidence", 1.5),
+        ("stitch_overlap_iou", 1.5),
     ],
 )
 def test_bad_settings_are_named(field, value):
