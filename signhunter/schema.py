@@ -157,7 +157,7 @@ CHANGES = TableSchema(
     "changes",
     (
         _c("segment", _STR),  # the road: the segment name without a leading year folder
-        _c("change", _STR),  # unchanged, moved, replaced, added, removed (or unsurveyed)
+        _c("change", _STR),  # unchanged, moved, replaced, added, removed; unsurveyed, unconfirmed
         _c("old_sign_id", _I64),
         _c("new_sign_id", _I64),
         _c("old_label", _STR),

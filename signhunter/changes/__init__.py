@@ -1,5 +1,6 @@
 """Change detection between surveys of the same roads: which signs stayed, moved, were replaced,
-added or removed (and which the other survey never had in view: unsurveyed). docs/changes.md.
+added or removed (and which the other survey never had in view: unsurveyed; or detected but
+did not map: unconfirmed). docs/changes.md.
 
 Public API: :func:`signhunter.changes.stage.detect_changes` (two ``signs`` tables in, a
 ``changes`` table out), :class:`~signhunter.changes.config.ChangesConfig`,

@@ -28,6 +28,12 @@ Where each default comes from (docs/changes.md):
 * ``coverage_m`` 50 m: with the camera poses of the other survey (its detections), a sign left
   without a partner is ``unsurveyed`` instead of removed (or added) unless one of that survey's
   frames had it in view within this many metres ahead (:mod:`signhunter.changes.coverage`).
+* ``evidence_m``, ``evidence_frames``: with the other survey's detections, a sign left without
+  a partner is ``unconfirmed`` instead of removed (or added) where that survey detected a sign
+  of its MUTCD series within ``evidence_m`` of its place in at least ``evidence_frames``
+  frames (:mod:`signhunter.changes.evidence`; 0: off). Chosen on the two-year world of seed
+  6200 (docs/changes.md, "Seen again"): 15 m and one frame took the added signs' precision
+  from 0.22 to 0.40 and the removed ones' from 0.21 to 0.25, with no recall lost.
 """
 
 from __future__ import annotations
@@ -40,6 +46,9 @@ from signhunter.errors import ConfigError
 CHANGE_TYPES = ("unchanged", "moved", "replaced", "added", "removed")
 # a sign one survey has and the other's camera never had in view: no change can be told
 UNSURVEYED = "unsurveyed"
+# a sign one survey mapped and the other detected at its place but did not map: no claim
+UNCONFIRMED = "unconfirmed"
+NO_CLAIM = (UNSURVEYED, UNCONFIRMED)
 PAIRED = ("unchanged", "moved", "replaced")
 SLOT_COST = 1.0  # a pair of different slots (both known) costs this much more
 
@@ -65,6 +74,8 @@ class ChangesConfig:
     min_align_pairs: int = 3
     min_label_score: float = 0.5
     coverage_m: float = 50.0
+    evidence_m: float = 15.0
+    evidence_frames: int = 1
 
     def __post_init__(self) -> None:
         if not (isinstance(self.level, (int, float)) and 0.0 < self.level < 1.0):
@@ -75,6 +86,14 @@ class ChangesConfig:
             raise ConfigError(f"changes: floor_m must be >= 0 metres, got {self.floor_m!r}")
         for name in ("sigma_m", "gate_m", "facing_gate_deg", "coverage_m"):
             _positive(name, getattr(self, name))
+        if not (isinstance(self.evidence_m, (int, float)) and math.isfinite(self.evidence_m)) or (
+            self.evidence_m < 0
+        ):
+            raise ConfigError(f"changes: evidence_m must be >= 0 metres, got {self.evidence_m!r}")
+        if not isinstance(self.evidence_frames, int) or self.evidence_frames < 1:
+            raise ConfigError(
+                f"changes: evidence_frames must be a positive integer, got {self.evidence_frames!r}"
+            )
         if not isinstance(self.min_align_pairs, int) or self.min_align_pairs < 1:
             raise ConfigError(
                 f"changes: min_align_pairs must be a positive integer, got {self.min_align_pairs!r}"

@@ -15,8 +15,9 @@ names the physical sign(s) it is about:
 * (the matching prefers a truth sign of the prediction's own label by :data:`LABEL_TIE_M`, so
   the signs of one post, at one position, are told apart by their labels; two signs of one post
   with the same labels in both years are interchangeable: a pair of them names either)
-* an ``unsurveyed`` sign (the other survey never had it in view) makes no claim and is not
-  scored (counted in ``unsurveyed``);
+* an ``unsurveyed`` sign (the other survey never had it in view) or an ``unconfirmed`` one (the
+  other survey detected it but did not map it) makes no claim and is not scored (counted in
+  ``unsurveyed``, ``unconfirmed``);
 * a prediction about a sign the other survey could not have seen (present in both years but
   boxed in no frame of one of them) is **ignored**, neither right nor wrong.
 
@@ -34,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from signhunter.assignment import assign
-from signhunter.changes.config import CHANGE_TYPES, PAIRED, UNSURVEYED
+from signhunter.changes.config import CHANGE_TYPES, NO_CLAIM, PAIRED, UNCONFIRMED, UNSURVEYED
 from signhunter.changes.truth import KEY, true_changes, year_truth
 from signhunter.evaluate.matching import distance_matrix, match_signs
 from signhunter.evaluate.metrics import summarize
@@ -125,12 +126,14 @@ def score_changes(
     found: dict[str, set] = {k: set() for k in CHANGE_TYPES}
     named: dict[tuple, list[str]] = {}  # physical key -> what predictions said of it
     unsurveyed = 0
+    unconfirmed = 0
     for rec in changes.itertuples(index=False):
         kind = str(rec.change)
         ko = None if pd.isna(rec.old_sign_id) else ko_of.get(int(rec.old_sign_id))
         kn = None if pd.isna(rec.new_sign_id) else kn_of.get(int(rec.new_sign_id))
-        if kind == UNSURVEYED:  # no claim made: not scored
-            unsurveyed += 1
+        if kind in NO_CLAIM:  # no claim made: not scored
+            unsurveyed += kind == UNSURVEYED
+            unconfirmed += kind == UNCONFIRMED
             if (ko or kn) is not None:
                 named.setdefault(ko or kn, []).append(kind)
             continue
@@ -153,7 +156,7 @@ def score_changes(
             ignored[kind] += 1
         else:
             wrong[kind] += 1
-    confusion = {t: dict.fromkeys((*CHANGE_TYPES, UNSURVEYED, *OUTCOMES), 0) for t in CHANGE_TYPES}
+    confusion = {t: dict.fromkeys((*CHANGE_TYPES, *NO_CLAIM, *OUTCOMES), 0) for t in CHANGE_TYPES}
     n_truth = dict.fromkeys(CHANGE_TYPES, 0)
     for key in sorted(observable):
         t = type_of[key]
@@ -192,6 +195,7 @@ def score_changes(
         "per_type": per_type,
         "confusion": confusion,
         "unsurveyed": unsurveyed,
+        "unconfirmed": unconfirmed,
         "detection": {str(old_year): det_old, str(new_year): det_new},
         "unobservable": {
             t: int(((events["change"] == t) & ~events["observable"]).sum()) for t in CHANGE_TYPES

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from signhunter.changes.config import CHANGE_TYPES, UNSURVEYED, ChangesConfig
+from signhunter.changes.config import CHANGE_TYPES, NO_CLAIM, UNCONFIRMED, UNSURVEYED, ChangesConfig
 from signhunter.changes.coverage import covered
 from signhunter.changes.pairing import COV_COLUMNS, SOURCES, pair_road, sign_covariances
 from signhunter.errors import InputError
@@ -190,6 +190,8 @@ def changes_metadata(config: ChangesConfig, summary: ChangesSummary, old: str, n
             "min_align_pairs": config.min_align_pairs,
             "min_label_score": config.min_label_score,
             "coverage_m": config.coverage_m,
+            "evidence_m": config.evidence_m,
+            "evidence_frames": config.evidence_frames,
         },
         "old_source": old,
         "new_source": new,
@@ -207,6 +209,8 @@ def detect_changes(
     new_source: str = "<new signs>",
     old_cameras: pd.DataFrame | None = None,
     new_cameras: pd.DataFrame | None = None,
+    old_detections: pd.DataFrame | None = None,
+    new_detections: pd.DataFrame | None = None,
 ) -> StageResult[ChangesSummary]:
     """Pair ``old`` and ``new`` (``signs`` tables of two surveys) road by road and classify
     every sign (module docstring, :mod:`signhunter.changes.pairing`). Rows: per road (sorted),
@@ -216,7 +220,10 @@ def detect_changes(
 
     ``old_cameras`` / ``new_cameras`` (:func:`~signhunter.changes.coverage.cameras_of` a
     survey's detections): where given for a road, a sign left unpaired is ``unsurveyed`` when
-    the other survey never had its place in view (:mod:`signhunter.changes.coverage`)."""
+    the other survey never had its place in view (:mod:`signhunter.changes.coverage`).
+    ``old_detections`` / ``new_detections`` (a survey's detections table): with
+    ``config.evidence_m`` > 0, a sign left unpaired that the other survey detected at its place
+    is ``unconfirmed`` (:mod:`signhunter.changes.evidence`)."""
     config = config or ChangesConfig()
     tables = []
     for df, src in ((old, old_source), (new, new_source)):
@@ -236,7 +243,7 @@ def detect_changes(
     cov_old, src_old = sign_covariances(old, config.sigma_m, config.floor_m)
     cov_new, src_new = sign_covariances(new, config.sigma_m, config.floor_m)
     summary = ChangesSummary(
-        counts=dict.fromkeys((*CHANGE_TYPES, UNSURVEYED), 0),
+        counts=dict.fromkeys((*CHANGE_TYPES, *NO_CLAIM), 0),
         roads=common,
         roads_only_old=sorted(set(roads_old) - set(roads_new)),
         roads_only_new=sorted(set(roads_new) - set(roads_old)),
@@ -285,8 +292,10 @@ def detect_changes(
     table = _frame(rows)
     _coverage(table, "removed", "old", new_cameras, config.coverage_m)
     _coverage(table, "added", "new", old_cameras, config.coverage_m)
+    _evidence(table, "removed", "old", new_detections, summary.shifts, +1.0, config)
+    _evidence(table, "added", "new", old_detections, summary.shifts, -1.0, config)
     summary.coverage = [k for k, c in (("old", old_cameras), ("new", new_cameras)) if c is not None]
-    for k in (*CHANGE_TYPES, UNSURVEYED):
+    for k in (*CHANGE_TYPES, *NO_CLAIM):
         summary.counts[k] = int((table["change"] == k).sum())
     meta = changes_metadata(config, summary, old_source, new_source)
     return StageResult("changes", table, summary, meta)
@@ -307,6 +316,32 @@ def _coverage(table, change, side, cameras, ahead_m) -> None:
             table.loc[rows, f"{side}_lat"], table.loc[rows, f"{side}_lon"], cams, ahead_m
         )
         table.loc[rows[~seen], "change"] = UNSURVEYED
+
+
+def _evidence(table, change, side, detections, shifts, sign, config) -> None:
+    """Call ``change`` rows (removed or added) unconfirmed where the other survey's
+    ``detections`` saw a sign of their series at their place, the road's survey offset
+    (new minus old) applied in the direction ``sign`` (+1: an old place in the new survey's
+    frame)."""
+    if detections is None or table.empty or config.evidence_m <= 0:
+        return
+    from signhunter.changes.evidence import seen_again, sightings_of
+
+    sightings = sightings_of(detections)
+    roads = np.array([road_of(s) for s in sightings["segment"]], dtype=object)
+    for road in sorted(set(table["segment"])):
+        rows = table.index[(table["segment"] == road) & (table["change"] == change)]
+        mine = sightings[roads == road]
+        if mine.empty or not len(rows):
+            continue
+        shift = shifts.get(road, {"east_m": 0.0, "north_m": 0.0})
+        lat = table.loc[rows, f"{side}_lat"].to_numpy(np.float64)
+        lon = table.loc[rows, f"{side}_lon"].to_numpy(np.float64)
+        lat = lat + sign * np.degrees(shift["north_m"] / HAVERSINE_R)
+        lon = lon + sign * np.degrees(shift["east_m"] / (HAVERSINE_R * np.cos(np.radians(lat))))
+        labels = table.loc[rows, f"{side}_label"].astype(str).to_numpy()
+        seen = seen_again(lat, lon, labels, mine, config.evidence_m, config.evidence_frames)
+        table.loc[rows[seen], "change"] = UNCONFIRMED
 
 
 def _names(roads: dict, limit: int = 4) -> str:

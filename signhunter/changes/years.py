@@ -102,15 +102,17 @@ def run_years(
     for (y0, _), (y1, _) in zip(years, years[1:], strict=False):
         old_path = run_dir / str(y0) / "signs.parquet"
         new_path = run_dir / str(y1) / "signs.parquet"
-        old_cams, new_cams = (_cameras(run_dir / str(y)) for y in (y0, y1))
+        old_det, new_det = (_detections(run_dir / str(y)) for y in (y0, y1))
         result = detect_changes(
             read_table(old_path, "signs"),
             read_table(new_path, "signs"),
             changes_config,
             old_source=str(old_path),
             new_source=str(new_path),
-            old_cameras=old_cams,
-            new_cameras=new_cams,
+            old_cameras=_cameras(old_det),
+            new_cameras=_cameras(new_det),
+            old_detections=old_det,
+            new_detections=new_det,
         )
         result.summary.old_year, result.summary.new_year = y0, y1
         result.metadata.update(old_year=y0, new_year=y1)
@@ -126,15 +128,23 @@ def run_years(
     return summary
 
 
-def _cameras(year_dir: Path):
-    """The camera poses of a year's detections (the coverage test), None without the file."""
+def _detections(year_dir: Path):
+    """A year's detections table (the coverage test and the evidence), None without the file."""
     path = year_dir / "detections.parquet"
     if not path.is_file():
         return None
-    from signhunter.changes.coverage import cameras_of
     from signhunter.tables import read_table
 
-    return cameras_of(read_table(path, "detections"))
+    return read_table(path, "detections")
+
+
+def _cameras(detections):
+    """The camera poses of a detections table, or None."""
+    if detections is None:
+        return None
+    from signhunter.changes.coverage import cameras_of
+
+    return cameras_of(detections)
 
 
 def _rebuild_report(year_dir: Path, config) -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from signhunter.changes.config import CHANGE_TYPES, UNSURVEYED, ChangesConfig
+from signhunter.changes.config import CHANGE_TYPES, NO_CLAIM, UNCONFIRMED, UNSURVEYED, ChangesConfig
 from signhunter.cli.common import handle_errors, stderr_console
 from signhunter.cli.options import metrics_output_option, table_output_option
 from signhunter.evaluate.config import DEFAULT_RADIUS_M
@@ -62,6 +62,18 @@ def changes_command(
         help="With detections.parquet beside a signs table (a run folder): a sign the other "
         "survey's camera never had in view is unsurveyed, not removed or added.",
     ),
+    evidence: float = typer.Option(
+        _D.evidence_m,
+        "--evidence",
+        help="With detections.parquet beside the signs: a sign left unpaired that the other "
+        "survey detected (a label of its MUTCD series) within this many metres is "
+        "unconfirmed, not removed or added (0: off).",
+    ),
+    evidence_frames: int = typer.Option(
+        _D.evidence_frames,
+        "--evidence-frames",
+        help="The frames with such a detection that make a sign unconfirmed.",
+    ),
 ) -> None:
     """Pair two surveys of the same roads and classify every sign: unchanged, moved, replaced,
     added or removed.
@@ -71,32 +83,50 @@ def changes_command(
     uncertainty (a Mahalanobis test on the two positions, with the signs' covariances where the
     tables carry cov_ee_m2, cov_en_m2, cov_nn_m2) is unchanged.
     """
+    from signhunter.changes.coverage import cameras_of
     from signhunter.changes.stage import detect_changes
     from signhunter.tables import read_table, resolve_output
 
-    config = ChangesConfig(level=level, sigma_m=sigma, floor_m=floor, gate_m=gate, align=align)
+    config = ChangesConfig(
+        level=level,
+        sigma_m=sigma,
+        floor_m=floor,
+        gate_m=gate,
+        align=align,
+        evidence_m=evidence,
+        evidence_frames=evidence_frames,
+    )
     dest = resolve_output(output, "changes table")
     old, new = (str(Path(p) / "signs.parquet") if Path(p).is_dir() else p for p in (old, new))
     old_df, new_df = read_table(old, "signs"), read_table(new, "signs")
-    cams = [cameras_beside(p) if coverage else None for p in (old, new)]
+    dets = [detections_beside(p) if coverage else None for p in (old, new)]
+    cams = [None if d is None else cameras_of(d) for d in dets]
     result = detect_changes(
-        old_df, new_df, config, old, new, old_cameras=cams[0], new_cameras=cams[1]
+        old_df,
+        new_df,
+        config,
+        old,
+        new,
+        old_cameras=cams[0],
+        new_cameras=cams[1],
+        old_detections=dets[0],
+        new_detections=dets[1],
     )
     where = result.write(dest)
     render_changes(result.summary, stderr_console(), where)
 
 
-def cameras_beside(signs_path: str):
-    """The camera poses of the ``detections.parquet`` beside a signs table, or None."""
+def detections_beside(signs_path: str):
+    """The ``detections.parquet`` beside a signs table (its camera poses and sightings), or
+    None."""
     if signs_path == "-":
         return None
     path = Path(signs_path).parent / "detections.parquet"
     if not path.is_file():
         return None
-    from signhunter.changes.coverage import cameras_of
     from signhunter.tables import read_table
 
-    return cameras_of(read_table(path, "detections"))
+    return read_table(path, "detections")
 
 
 def render_changes(s, console, where: str = "") -> None:
@@ -104,7 +134,7 @@ def render_changes(s, console, where: str = "") -> None:
     years = ""
     if s.old_year is not None or s.new_year is not None:
         years = f" {s.old_year or '?'} -> {s.new_year or '?'}"
-    kinds = (*CHANGE_TYPES, UNSURVEYED) if s.counts.get(UNSURVEYED) else CHANGE_TYPES
+    kinds = (*CHANGE_TYPES, *(k for k in NO_CLAIM if s.counts.get(k)))
     counts = ", ".join(f"{s.counts[k]} {k}" for k in kinds)
     console.print(
         f"changes{years}: {len(s.roads)} road(s): {counts}" + (f" -> {where}" if where else ""),
@@ -124,7 +154,8 @@ def render_changes(s, console, where: str = "") -> None:
     if s.coverage:
         console.print(
             f"coverage: the camera poses of the {' and '.join(s.coverage)} survey's detections "
-            f"({s.counts.get(UNSURVEYED, 0)} sign(s) unsurveyed)",
+            f"({s.counts.get(UNSURVEYED, 0)} sign(s) unsurveyed, "
+            f"{s.counts.get(UNCONFIRMED, 0)} unconfirmed)",
             soft_wrap=True,
         )
     if s.shifts:

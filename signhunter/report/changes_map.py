@@ -6,7 +6,8 @@ north up, a scale bar, no tiles; one map per road, as the roads of a survey can 
 apart): an unchanged sign as a small grey dot, an added one as a green dot, a removed one as a
 red ring with a cross at its old position, a moved one as an orange line from its old to its
 new position ending in a dot, a replaced one as a purple square (hover: the old and new
-label), an unsurveyed one (the other survey never had it in view) as a pale blue dot. With
+label), an unsurveyed one (the other survey never had it in view) as a pale blue dot, an
+unconfirmed one (the other survey detected it but mapped no sign there) as a pale orange dot. With
 ``changes.json`` (the scores against a synthetic world's truth) a table of precision and
 recall per change type comes beside it.
 """
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from signhunter.changes.config import CHANGE_TYPES, UNSURVEYED
+from signhunter.changes.config import CHANGE_TYPES, NO_CLAIM, UNCONFIRMED, UNSURVEYED
 from signhunter.errors import InputError
 from signhunter.geo import local_en
 from signhunter.report.figures import FONT
@@ -33,6 +34,7 @@ CHANGE_COLOURS = {
     "moved": "#ff7f0e",
     "replaced": "#9467bd",
     UNSURVEYED: "#c6dbef",  # one survey never had it in view: no change can be told
+    UNCONFIRMED: "#fdd0a2",  # the other survey detected it but did not map it: no claim
 }
 
 
@@ -125,8 +127,8 @@ def changes_section(
     legend = "".join(
         f'<span class="key" style="background:{CHANGE_COLOURS[k]}"></span>'
         f"{escape(k)} ({int(counts.get(k, 0))})"
-        for k in (*CHANGE_TYPES, UNSURVEYED)
-        if k != UNSURVEYED or counts.get(k, 0)
+        for k in (*CHANGE_TYPES, *NO_CLAIM)
+        if k not in NO_CLAIM or counts.get(k, 0)
     )
     out = [f"<h2>{escape(title)}</h2>", f'<p class="meta">{legend}</p>']
     caption = (

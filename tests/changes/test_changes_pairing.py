@@ -4,6 +4,7 @@ uncertainty with and without covariance columns, roads, bad input."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -51,6 +52,7 @@ def test_every_change_type_by_hand():
         "added": 1,
         "removed": 1,
         "unsurveyed": 0,
+        "unconfirmed": 0,
     }
     assert r.summary.threshold == pytest.approx(-2 * math.log(0.01))
     # the table maps a removed sign at its old position, the others at the new one
@@ -263,3 +265,60 @@ def test_a_sign_the_other_survey_never_saw_is_unsurveyed():
     for pose in ((-60, 0, 90.0), (-20, 15, 90.0)):
         r = detect_changes(old, new, new_cameras=cameras(pose))
         assert r.table.loc[r.table["old_sign_id"] == 0, "change"].item() == "unsurveyed"
+
+
+def sightings(*rows, segment="seg_000"):
+    """(frame, label, east, north) detections as a detections table's needed columns."""
+    out = []
+    for frame, label, east, north in rows:
+        lat, lon = at(east, north)
+        out.append({"segment": segment, "frame": frame, "label": label, "lat": lat, "lon": lon})
+    return pd.DataFrame(out)
+
+
+def test_a_sign_the_other_survey_detected_but_did_not_map_is_unconfirmed():
+    # the old D10-2 at 0 m has no partner in the new map; the new survey detected a D10-3 (one
+    # series: a misread mile marker) 3 m east of it in frames 5 and 6: unconfirmed, no claim.
+    # The added W1-1 at 300 m: the old survey detected a W1-1 in frame 2, 4 m off: unconfirmed.
+    old, new = signs([(0, "D10-2", 0, 0)]), signs([(1, "W1-1", 300, 0)])
+    cfg = ChangesConfig(evidence_m=5.0)
+    dets_new = sightings((5, "D10-3", 3, 0), (6, "D10-3", 3, 1))
+    dets_old = sightings((2, "W1-1", 300, 4))
+    r = detect_changes(old, new, cfg, old_detections=dets_old, new_detections=dets_new)
+    assert r.table["change"].tolist() == ["unconfirmed", "unconfirmed"]
+    assert r.summary.counts["unconfirmed"] == 2
+    # two frames needed: one old frame is not enough for the W1-1; three for the D10-2 neither
+    two = replace(cfg, evidence_frames=2)
+    r = detect_changes(old, new, two, old_detections=dets_old, new_detections=dets_new)
+    assert r.table["change"].tolist() == ["unconfirmed", "added"]
+    r = detect_changes(old, new, replace(cfg, evidence_frames=3), new_detections=dets_new)
+    assert r.table["change"].tolist() == ["removed", "added"]
+    # another series (R1-1), or farther than evidence_m (6 m > 5), or the check off: removed
+    for dets, c in (
+        (sightings((5, "R1-1", 1, 0)), cfg),
+        (sightings((5, "D10-3", 6, 0)), cfg),
+        (dets_new, ChangesConfig(evidence_m=0.0)),
+    ):
+        r = detect_changes(old, new, c, new_detections=dets)
+        assert r.table.loc[r.table["old_sign_id"] == 0, "change"].item() == "removed"
+
+
+def test_the_evidence_is_looked_for_past_the_survey_offset():
+    # three unchanged pairs shift the new survey 4 m east (the road's offset); a removed
+    # R2-1 at 100 m: the new survey's R2-1 detection at 104 m is at its place in the new
+    # survey's frame (0 m off), one at 100 m is 4 m off, beyond evidence_m = 2
+    base = [(0, "R1-1", 0, 0), (1, "W1-1", 30, 0), (2, "D3-1", 60, 0)]
+    old = signs([*base, (3, "R2-1", 100, 0)])
+    new = signs([(10 + k, label, e + 4, n) for k, label, e, n in base])
+    cfg = ChangesConfig(evidence_m=2.0)
+    shifted = detect_changes(old, new, cfg, new_detections=sightings((7, "R2-1", 104, 0)))
+    assert shifted.summary.shifts["seg_000"]["east_m"] == pytest.approx(4.0, abs=1e-6)
+    assert shifted.table.loc[shifted.table["old_sign_id"] == 3, "change"].item() == "unconfirmed"
+    unshifted = detect_changes(old, new, cfg, new_detections=sightings((7, "R2-1", 100, 0)))
+    assert unshifted.table.loc[unshifted.table["old_sign_id"] == 3, "change"].item() == "removed"
+
+
+@pytest.mark.parametrize("bad", [{"evidence_m": -1.0}, {"evidence_frames": 0}])
+def test_bad_evidence_settings(bad):
+    with pytest.raises(ConfigError, match=next(iter(bad))):
+        ChangesConfig(**bad)

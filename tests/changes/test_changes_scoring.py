@@ -75,3 +75,16 @@ def test_a_pair_of_two_physical_signs_is_wrong():
     assert m["per_type"]["moved"]["wrong"] == 1
     assert m["confusion"]["removed"]["mispaired"] == 1
     assert m["confusion"]["added"]["mispaired"] == 1
+
+
+def test_an_unconfirmed_sign_makes_no_claim():
+    # the removed D3-1 (post 3) called unconfirmed instead: removed has no prediction left
+    # (precision None), its truth is not found (recall 0), and it is counted apart
+    r = detect_changes(signs(OLD), signs(NEW))
+    table = r.table.copy()
+    table.loc[table["change"] == "removed", "change"] = "unconfirmed"
+    m = score_changes(table, truth_world(), 2012, 2013, radius_m=15.0)
+    removed = m["per_type"]["removed"]
+    assert (removed["predicted"], removed["precision"], removed["recall"]) == (0, None, 0.0)
+    assert m["unconfirmed"] == 1 and m["unsurveyed"] == 0
+    assert m["confusion"]["removed"]["unconfirmed"] == 1

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import json
 
+import pandas as pd
 import pytest
-from changes_tables import NEW, OLD, signs, truth_world
+from changes_tables import NEW, OLD, at, signs, truth_world
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
@@ -44,6 +45,46 @@ def test_changes_options_reach_the_stage(tables, tmp_path):
     res = invoke("changes", old, new, "-o", out, "--gate", "10")  # the 20 m move is split
     assert res.exit_code == 0, res.output
     assert "0 moved" in res.output and "2 added, 2 removed" in res.output
+
+
+def detections(*rows):
+    """A detections table: (frame, label, sign east, camera east), all on one east-west road,
+    cameras heading east."""
+    out = []
+    for k, (frame, label, east, cam_east) in enumerate(rows):
+        lat, lon = at(east, 0.0)
+        c_lat, c_lon = at(cam_east, 0.0)
+        out.append(
+            {"detection_id": k, "segment": "seg_000", "image": f"JPEGImages/{frame:06d}.jpg",
+             "frame": frame, "camera_lat": c_lat, "camera_lon": c_lon, "camera_heading": 90.0,
+             "x1": 10.0, "y1": 10.0, "x2": 20.0, "y2": 20.0, "label": label, "score": 0.9,
+             "forward_m": float(east - cam_east), "left_m": 0.0, "lat": lat, "lon": lon}
+        )  # fmt: skip
+    return pd.DataFrame(out)
+
+
+def test_run_folders_lend_their_detections_for_coverage_and_evidence(tmp_path):
+    # the removed D3-1 (300 m): the new survey's camera at 280 m had it in view and detected a
+    # D3-1 at 301 m: unconfirmed; with --evidence 0 it is removed. The added M1-1 (500 m):
+    # the old camera at 480 m had it in view and detected nothing there: added
+    for name, table, dets in (
+        ("old", OLD, detections((0, "R1-1", 0, -20), (1, "W3-1", 490, 480))),
+        ("new", NEW, detections((3, "D3-1", 301, 280))),
+    ):
+        (tmp_path / name).mkdir()
+        write_table(signs(table), tmp_path / name / "signs.parquet", "signs")
+        write_table(dets, tmp_path / name / "detections.parquet", "detections")
+    out = tmp_path / "c.parquet"
+    res = invoke("changes", tmp_path / "old", tmp_path / "new", "-o", out)
+    assert res.exit_code == 0, res.output
+    assert "1 unconfirmed" in res.output and "0 removed" in res.output
+    df = read_table(out, "changes")
+    assert df.loc[df["old_label"] == "D3-1", "change"].item() == "unconfirmed"
+    assert df.loc[df["new_label"] == "M1-1", "change"].item() == "added"
+    assert df.attrs["signhunter"]["changes"]["evidence_m"] == 15.0
+    res = invoke("changes", tmp_path / "old", tmp_path / "new", "-o", out, "--evidence", "0")
+    assert res.exit_code == 0, res.output
+    assert read_table(out, "changes").query("old_label == 'D3-1'")["change"].item() == "removed"
 
 
 def test_no_road_in_common_is_one_line(tables, tmp_path):
