@@ -164,7 +164,7 @@ CHANGES = TableSchema(
         _c("new_label", _STR),
         *_lat_lon("old_", nullable=True),
         *_lat_lon("new_", nullable=True),
-        *_lat_lon(),  # where to map it: the new position, the old one when removed
+        *_lat_lon(),  # where to map it: new, the fused one if unchanged, the old if removed
         _c("distance_m", _F64, True, True),
         _c("d2", _F64, True, True),  # squared Mahalanobis distance of the two positions
     ),

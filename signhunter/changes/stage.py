@@ -132,6 +132,8 @@ def _row(
 ):
     lat = n["lat"] if n is not None else o["lat"]
     lon = n["lon"] if n is not None else o["lon"]
+    if np.isfinite(fused[0]):  # an unchanged sign: mapped where both surveys put it
+        lat, lon = fused
     dist = np.nan
     if o is not None and n is not None:  # Haversine, to the new position less the road's shift
         a_lat = n["lat"] - np.degrees(shift[1] / HAVERSINE_R)

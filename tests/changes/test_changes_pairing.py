@@ -111,8 +111,9 @@ def test_covariance_columns_decide_the_test():
 
 def test_an_unchanged_sign_gets_the_two_surveys_fused_position():
     # 3 m east apart, no floor; the old sign's covariance 1 m^2 per axis, the new one's 3: the
-    # fused east is (0 / 1 + 3 / 3) / (1 / 1 + 1 / 3) = 0.75 m, north 0. Alignment never moves
-    # it (each survey's own position is a measurement). A moved pair has none.
+    # fused east is (0 / 1 + 3 / 3) / (1 / 1 + 1 / 3) = 0.75 m, north 0, and the sign is mapped
+    # there. Alignment never moves it (each survey's own position is a measurement). A moved
+    # pair has none.
     old = signs([(0, "R1-1", 0, 0)], cov_ee_m2=[1.0], cov_en_m2=[0.0], cov_nn_m2=[1.0])
     new = signs([(1, "R1-1", 3, 0)], cov_ee_m2=[3.0], cov_en_m2=[0.0], cov_nn_m2=[3.0])
     row = detect_changes(old, new, ChangesConfig(floor_m=0.0)).table.iloc[0]
@@ -122,6 +123,7 @@ def test_an_unchanged_sign_gets_the_two_surveys_fused_position():
         pytest.approx(lat, abs=1e-12),
         pytest.approx(lon, abs=1e-12),
     )
+    assert (row.lat, row.lon) == (row.fused_lat, row.fused_lon)  # mapped there
     moved = detect_changes(signs(OLD), signs(NEW), SIGMA2).table
     moved = moved[moved["change"] != "unchanged"]
     assert moved["fused_lat"].isna().all() and moved["fused_lon"].isna().all()
