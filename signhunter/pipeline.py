@@ -4,13 +4,17 @@
 the same configurations, and writes the same files into one run folder:
 
 ```
-RUN_DIR/detections.parquet  tracks.parquet  signs.parquet            always
-RUN_DIR/metrics.json  matches.parquet  report.html                   when the data has truth
+RUN_DIR/cameras.parquet  detections.parquet  tracks.parquet  signs.parquet   always
+RUN_DIR/metrics.json  matches.parquet  report.html                           with truth
 ```
 
 so ``signhunter run`` and the shell pipeline
 ``signhunter detect | signhunter track | signhunter condense | signhunter evaluate`` give the same
 metrics. Detection resumes from its parts folder inside RUN_DIR when a run is interrupted.
+``cameras.parquet`` is the survey's camera path, one row per frame (a ``frames`` table): where
+the survey looked, which ``changes`` needs to tell a removed sign from one never passed
+(docs/changes.md, "Coverage"); the detections alone know only the frames where something was
+detected.
 """
 
 from __future__ import annotations
@@ -64,6 +68,7 @@ class RunSummary:
 
 # what a run writes only where the data carries truth; an earlier run's are removed otherwise
 TRUTH_FILES = ("metrics.json", "matches.parquet", "report.html")
+CAMERAS_FILE = "cameras.parquet"  # the survey's camera path: one row per frame
 
 
 def run_pipeline(
@@ -102,7 +107,8 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     from signhunter.io.segments import find_segments, read_survey, refuse_box_only
     from signhunter.report.data import load_run
     from signhunter.report.html import build_report
-    from signhunter.tables import atomic_write_text
+    from signhunter.schema import FRAMES
+    from signhunter.tables import atomic_write_text, write_table
 
     report = progress or (lambda stage, done, total, info: None)
     summary = RunSummary(run_dir=run_dir)
@@ -121,6 +127,9 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     summary.problems = len(survey.problems)
     if len(survey.frames) == 0:
         raise InputError("no usable frame in any segment", ", ".join(map(str, paths)))
+    Path(run_dir).mkdir(parents=True, exist_ok=True)
+    cameras = survey.frames[list(FRAMES.names)]
+    summary.files.append(write_table(cameras, Path(run_dir) / CAMERAS_FILE, "frames"))
 
     # --- detect (resumable: finished parts survive an interrupted run)
     t0 = clock()

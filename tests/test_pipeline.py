@@ -43,6 +43,7 @@ def run_dir(world):
 
 def test_run_writes_every_file(run_dir):
     for name in (
+        "cameras.parquet",
         "detections.parquet",
         "tracks.parquet",
         "signs.parquet",
@@ -66,6 +67,10 @@ def test_run_writes_every_file(run_dir):
     assert metrics["tp"] + metrics["fn"] == metrics["n_truth"] > 0
     assert metrics["tp"] + metrics["fp"] == len(signs)
     assert not list(run_dir.glob(".*.parts"))  # the resume folder is gone after a full run
+    # the camera path: every frame of the 1 x 4 world, whatever was detected in it
+    cameras = tables.read_table(run_dir / "cameras.parquet", "frames")
+    assert cameras["frame"].tolist() == [0, 1, 2, 3]
+    assert set(dets["frame"]) <= set(cameras["frame"])
 
 
 def test_shell_pipeline_gives_the_same_metrics(world, run_dir):

@@ -7,17 +7,22 @@ beyond the end of a drive is not removed, it was not surveyed. A place is *cover
 when one of its frames has it ahead of the camera, between :data:`MIN_AHEAD_M` and
 ``ahead_m`` metres along the heading and inside the horizontal field of view
 (:data:`HALF_FOV_DEG` either side: the synthetic camera's 65 degrees). The frames are those
-of the survey's detections table (every frame with a detection; the camera's path where
-signs are).
+of the survey's ``cameras.parquet`` (every frame, which ``run`` writes beside its detections)
+or, without it, of its detections table (only the frames with a detection: a stretch where
+nothing was detected is a gap in the path, and a sign removed there, the only one in view,
+would look unsurveyed).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from signhunter.geo import HAVERSINE_R
 
+CAMERAS_FILE = "cameras.parquet"  # what run writes: signhunter.pipeline.CAMERAS_FILE
 MIN_AHEAD_M = 5.0  # nearer than this, a sign leaves the frame (annotate.py's 5 m)
 HALF_FOV_DEG = 32.5
 
@@ -27,6 +32,17 @@ def cameras_of(detections: pd.DataFrame) -> pd.DataFrame:
     cols = ["segment", "frame", "camera_lat", "camera_lon", "camera_heading"]
     cams = detections[cols].dropna().drop_duplicates(["segment", "frame"])
     return cams.drop(columns="frame").reset_index(drop=True)
+
+
+def cameras_in(folder: Path, detections: pd.DataFrame | None = None) -> pd.DataFrame | None:
+    """The camera path of the survey whose run folder is ``folder``: its ``cameras.parquet``
+    (every frame) where it has one, else the frames of ``detections``; None without either."""
+    from signhunter.tables import read_table
+
+    path = Path(folder) / CAMERAS_FILE
+    if path.is_file():
+        return cameras_of(read_table(path, "frames"))
+    return None if detections is None else cameras_of(detections)
 
 
 def covered(lat: np.ndarray, lon: np.ndarray, cameras: pd.DataFrame, ahead_m: float) -> np.ndarray:

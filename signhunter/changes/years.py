@@ -109,8 +109,8 @@ def run_years(
             changes_config,
             old_source=str(old_path),
             new_source=str(new_path),
-            old_cameras=_cameras(old_det),
-            new_cameras=_cameras(new_det),
+            old_cameras=_cameras(run_dir / str(y0), old_det),
+            new_cameras=_cameras(run_dir / str(y1), new_det),
             old_detections=old_det,
             new_detections=new_det,
         )
@@ -138,13 +138,11 @@ def _detections(year_dir: Path):
     return read_table(path, "detections")
 
 
-def _cameras(detections):
-    """The camera poses of a detections table, or None."""
-    if detections is None:
-        return None
-    from signhunter.changes.coverage import cameras_of
+def _cameras(year_dir: Path, detections):
+    """The year's camera path (:func:`~signhunter.changes.coverage.cameras_in`), or None."""
+    from signhunter.changes.coverage import cameras_in
 
-    return cameras_of(detections)
+    return cameras_in(year_dir, detections)
 
 
 def _rebuild_report(year_dir: Path, config) -> None:

@@ -59,8 +59,8 @@ def changes_command(
     coverage: bool = typer.Option(
         True,
         "--coverage/--no-coverage",
-        help="With detections.parquet beside a signs table (a run folder): a sign the other "
-        "survey's camera never had in view is unsurveyed, not removed or added.",
+        help="With cameras.parquet or detections.parquet beside a signs table (a run folder): a "
+        "sign the other survey's camera never had in view is unsurveyed, not removed or added.",
     ),
     evidence: float = typer.Option(
         _D.evidence_m,
@@ -83,7 +83,7 @@ def changes_command(
     uncertainty (a Mahalanobis test on the two positions, with the signs' covariances where the
     tables carry cov_ee_m2, cov_en_m2, cov_nn_m2) is unchanged.
     """
-    from signhunter.changes.coverage import cameras_of
+    from signhunter.changes.coverage import cameras_in
     from signhunter.changes.stage import detect_changes
     from signhunter.tables import read_table, resolve_output
 
@@ -100,7 +100,10 @@ def changes_command(
     old, new = (str(Path(p) / "signs.parquet") if Path(p).is_dir() else p for p in (old, new))
     old_df, new_df = read_table(old, "signs"), read_table(new, "signs")
     dets = [detections_beside(p) if coverage else None for p in (old, new)]
-    cams = [None if d is None else cameras_of(d) for d in dets]
+    cams = [
+        cameras_in(Path(p).parent, d) if coverage and p != "-" else None
+        for p, d in zip((old, new), dets, strict=True)
+    ]
     result = detect_changes(
         old_df,
         new_df,

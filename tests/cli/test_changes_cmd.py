@@ -87,6 +87,31 @@ def test_run_folders_lend_their_detections_for_coverage_and_evidence(tmp_path):
     assert read_table(out, "changes").query("old_label == 'D3-1'")["change"].item() == "removed"
 
 
+def test_a_run_folders_camera_path_covers_frames_without_detections(tmp_path):
+    # the old D3-1 at 300 m: the new survey detected nothing near it, so its detections'
+    # frames never pass it (unsurveyed); its cameras.parquet holds a frame at 280 m heading
+    # east, 20 m short of it: removed
+    for name, table, dets in (
+        ("old", OLD, detections((0, "R1-1", 0, -20), (1, "W3-1", 490, 480))),
+        ("new", NEW, detections((3, "R1-1", 3, -20))),
+    ):
+        (tmp_path / name).mkdir()
+        write_table(signs(table), tmp_path / name / "signs.parquet", "signs")
+        write_table(dets, tmp_path / name / "detections.parquet", "detections")
+    out = tmp_path / "c.parquet"
+    args = ("changes", tmp_path / "old", tmp_path / "new", "-o", out)
+    assert invoke(*args).exit_code == 0
+    assert read_table(out, "changes").query("old_label == 'D3-1'")["change"].item() == "unsurveyed"
+    lat, lon = at(280.0, 0.0)
+    cams = pd.DataFrame({"segment": ["seg_000"], "image": ["JPEGImages/000009.jpg"],
+                         "frame": [9], "camera_lat": [lat], "camera_lon": [lon],
+                         "camera_heading": [90.0], "width": [1920], "height": [1080]})  # fmt: skip
+    write_table(cams, tmp_path / "new" / "cameras.parquet", "frames")
+    res = invoke(*args)
+    assert res.exit_code == 0, res.output
+    assert read_table(out, "changes").query("old_label == 'D3-1'")["change"].item() == "removed"
+
+
 def test_no_road_in_common_is_one_line(tables, tmp_path):
     old, _ = tables
     other = tmp_path / "other.parquet"
