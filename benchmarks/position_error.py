@@ -2,9 +2,9 @@
 
 A synthetic world records both the camera's true pose and the pose its GPS reported
 (``truth/poses.parquet``). For every true positive of ``evaluate``, the recorded-minus-true
-camera offset averaged over the frames that saw the sign is the part of its error that no
-condensing method can remove from one survey (every ray of the track starts that far off); what
-is left is the estimate's own error::
+camera offset averaged over the frames of its track's span (``first_frame`` to ``last_frame``,
+gaps included) is the part of its error that no condensing method can remove from one survey
+(every ray of the track starts that far off); what is left is the estimate's own error::
 
     error = (pred - truth - gps) + gps
 

@@ -30,10 +30,11 @@ Where each default comes from (docs/changes.md):
   frames had it in view within this many metres ahead (:mod:`signhunter.changes.coverage`).
 * ``evidence_m``, ``evidence_frames``: with the other survey's detections, a sign left without
   a partner is ``unconfirmed`` instead of removed (or added) where that survey detected a sign
-  of its MUTCD series within ``evidence_m`` of its place in at least ``evidence_frames``
-  frames (:mod:`signhunter.changes.evidence`; 0: off). Chosen on the two-year world of seed
-  6200 (docs/changes.md, "Seen again"): 15 m and one frame took the added signs' precision
-  from 0.22 to 0.40 and the removed ones' from 0.21 to 0.25, with no recall lost.
+  alike its own (one MUTCD series and look: :func:`~signhunter.condense.stitch.look_alike`)
+  within ``evidence_m`` of its place in at least ``evidence_frames`` frames
+  (:mod:`signhunter.changes.evidence`; 0: off). Chosen on the two-year world of seed 6200
+  (docs/changes.md, "Seen again"): 15 m and one frame took the added signs' precision from
+  0.22 to 0.40 and the removed ones' from 0.21 to 0.25, with no recall lost.
 """
 
 from __future__ import annotations

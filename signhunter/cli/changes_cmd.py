@@ -66,8 +66,8 @@ def changes_command(
         _D.evidence_m,
         "--evidence",
         help="With detections.parquet beside the signs: a sign left unpaired that the other "
-        "survey detected (a label of its MUTCD series) within this many metres is "
-        "unconfirmed, not removed or added (0: off).",
+        "survey detected (a look-alike label: one MUTCD series and look) within this many "
+        "metres is unconfirmed, not removed or added (0: off).",
     ),
     evidence_frames: int = typer.Option(
         _D.evidence_frames,
@@ -99,7 +99,7 @@ def changes_command(
     dest = resolve_output(output, "changes table")
     old, new = (str(Path(p) / "signs.parquet") if Path(p).is_dir() else p for p in (old, new))
     old_df, new_df = read_table(old, "signs"), read_table(new, "signs")
-    dets = [detections_beside(p) if coverage else None for p in (old, new)]
+    dets = [detections_beside(p) if coverage or evidence > 0 else None for p in (old, new)]
     cams = [
         cameras_in(Path(p).parent, d) if coverage and p != "-" else None
         for p, d in zip((old, new), dets, strict=True)
@@ -156,7 +156,7 @@ def render_changes(s, console, where: str = "") -> None:
         )
     if s.coverage:
         console.print(
-            f"coverage: the camera poses of the {' and '.join(s.coverage)} survey's detections "
+            f"coverage: the camera poses of the {' and '.join(s.coverage)} survey "
             f"({s.counts.get(UNSURVEYED, 0)} sign(s) unsurveyed, "
             f"{s.counts.get(UNCONFIRMED, 0)} unconfirmed)",
             soft_wrap=True,

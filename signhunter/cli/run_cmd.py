@@ -95,7 +95,8 @@ def run_command(
 
     RUN_DIR gets detections.parquet, tracks.parquet and signs.parquet, and with truth
     metrics.json, matches.parquet and report.html: the same files, and the same metrics, as the
-    shell pipeline of the single commands.
+    shell pipeline of the single commands; and cameras.parquet, every frame's camera pose, for
+    the coverage test of changes.
 
     A folder of yearly surveys of the same roads (OUT/2012/..., OUT/2013/..., as synth --years
     writes) runs each year into RUN_DIR/<year>/ and writes the changes from each year to the

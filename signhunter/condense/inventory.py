@@ -54,7 +54,7 @@ import pandas as pd
 
 from signhunter.condense.base import Track
 from signhunter.condense.config import CondenseConfig
-from signhunter.condense.weighted import detection_weights
+from signhunter.condense.weighted import detection_weights, wrap_lon
 from signhunter.errors import ModelError
 from signhunter.geo import local_en, local_en_inverse
 
@@ -298,13 +298,15 @@ def share_post_positions(signs: pd.DataFrame, params: InventoryParams) -> None:
             ],
             axis=1,
         ).reshape(-1, 2, 2)
+        if not np.isfinite(cov).all():
+            continue  # a member without a usable covariance: the post keeps its own positions
         info = np.linalg.inv(cov - gps + 1e-6 * np.eye(2))
         centre = np.linalg.solve(info.sum(axis=0), np.einsum("kij,kj->i", info, x))
         lat, lon = local_en_inverse(lat0, lon0, float(centre[0]), float(centre[1]))
         d = centre[None, :] - x
         grown = cov + params.ellipse_scale * d[:, :, None] * d[:, None, :]
         at = signs.index[idx]
-        signs.loc[at, "lat"], signs.loc[at, "lon"] = float(lat), float(lon)
+        signs.loc[at, "lat"], signs.loc[at, "lon"] = float(lat), wrap_lon(float(lon))
         signs.loc[at, "cov_ee_m2"] = grown[:, 0, 0]
         signs.loc[at, "cov_en_m2"] = grown[:, 0, 1]
         signs.loc[at, "cov_nn_m2"] = grown[:, 1, 1]

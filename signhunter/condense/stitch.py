@@ -7,10 +7,14 @@ positive. Two tracks whose signs (the weighted average of their detections, docs
 lie within ``stitch_radius_m`` of each other are the same sign when either
 
 - they **never share a frame** (two detections in one frame are two signs: a pair of identical
-  signs on both sides of a road, or two of an assembly) and carry labels of one MUTCD series
-  (the code before its last dash: ``D10-1``, ``D10-2`` and ``D10-3`` are the mile markers 1, 2
-  and 3, one green plate whose digit the classifier misreads from afar; ``R2-125`` and
-  ``R2-135`` two speed limits); with ``stitch_series`` off the labels must be equal; or
+  signs on both sides of a road, or two of an assembly) and carry **look-alike** labels
+  (:func:`look_alike`): of one MUTCD series (the code before its last dash) and, where the sign
+  catalogue knows both codes, of one shape and colours. ``D10-1``, ``D10-2`` and ``D10-3`` are
+  the mile markers 1, 2 and 3, one green plate whose digit the classifier misreads from afar;
+  ``R2-125`` and ``R2-135`` two speed limits; ``R1-1`` (STOP, a red octagon) and ``R1-2``
+  (YIELD, a white triangle) are one series but never alike. With ``stitch_series`` off the
+  labels must be equal. Every track of a stitched group must be alike with every other that
+  shares no frame with it; or
 - in **every frame they share, their boxes overlap** by an IoU of at least
   ``stitch_overlap_iou``, whatever their labels: one sign boxed twice in one frame (a second
   box the class-wise suppression kept because the classifier named it otherwise). Two signs
@@ -26,13 +30,16 @@ with ``track_id`` replaced by the smallest id of each stitched group (other ids 
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import pandas as pd
+from scipy.spatial import cKDTree
 
 from signhunter.condense.base import Track
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.weighted import WeightedAverage
-from signhunter.geo import haversine_m
+from signhunter.geo import haversine_m, local_en
 
 
 def label_series(label: str) -> str:
@@ -40,6 +47,21 @@ def label_series(label: str) -> str:
     a label without a dash is its own series)."""
     head, dash, _ = str(label).rpartition("-")
     return head if dash and head else str(label)
+
+
+def look_alike(label: str) -> tuple:
+    """What a code can be misread for: its MUTCD series (:func:`label_series`) and, where the
+    sign catalogue (:mod:`signhunter.synth.catalogue`, MUTCD 2009 shapes and sheeting) knows
+    the code, its shape and colours. Two codes are alike when their keys are equal."""
+    look = _looks().get(str(label))
+    return (label_series(label),) if look is None else (label_series(label), *look)
+
+
+@lru_cache(maxsize=1)
+def _looks() -> dict[str, tuple]:
+    from signhunter.synth.catalogue import catalogue
+
+    return {c.code: (c.shape, c.background, c.legend_colour) for c in catalogue()}
 
 
 def min_iou(a: np.ndarray, b: np.ndarray) -> float:
@@ -53,6 +75,27 @@ def min_iou(a: np.ndarray, b: np.ndarray) -> float:
     area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
     union = area_a[:, None] + area_b[None, :] - inter
     return float((inter / np.maximum(union, 1e-9)).min())
+
+
+def close_pairs(info: list, members: list[int], radius_m: float) -> list[tuple[int, int]]:
+    """The pairs of ``members`` (indices into ``info``, one segment's tracks) whose signs lie
+    within ``radius_m``, closest first (Haversine; candidates from a k-d tree in the flat frame
+    about the first sign, so a long segment's thousands of tracks cost no n x n matrix)."""
+    if len(members) < 2:
+        return []
+    lat = np.array([info[i][3] for i in members])
+    lon = np.array([info[i][4] for i in members])
+    east, north = local_en(lat[0], lon[0], lat, lon)
+    xy = np.column_stack([np.asarray(east, np.float64), np.asarray(north, np.float64)])
+    cand = cKDTree(xy).query_pairs(radius_m * 1.01 + 0.01, output_type="ndarray")
+    if not len(cand):
+        return []
+    a, b = cand[:, 0], cand[:, 1]
+    d = haversine_m(lat[a], lon[a], lat[b], lon[b])
+    keep = d <= radius_m
+    a, b, d = a[keep], b[keep], d[keep]
+    order = np.lexsort((b, a, d))  # closest first; ties in index order, as before
+    return [(members[a[k]], members[b[k]]) for k in order]
 
 
 def _frame_boxes(group: pd.DataFrame) -> dict[int, np.ndarray]:
@@ -69,13 +112,16 @@ def stitch_tracks(tracks: pd.DataFrame, config: CondenseConfig) -> tuple[pd.Data
     weighted = WeightedAverage()
     info = []  # (track_id, segment, label, lat, lon)
     boxes: dict[int, dict[int, np.ndarray]] = {}  # cluster root -> frame -> its boxes
+    looks: dict[int, list[tuple[frozenset, object]]] = {}  # root -> (frames, key) per track
     for track_id, group in tracks.groupby("track_id", sort=True):
         track = Track.from_frame(int(track_id), str(group["segment"].iloc[0]), group)
         est = weighted.estimate(track, config)
         info.append((int(track_id), track.segment, est.label, est.lat, est.lon))
         boxes[int(track_id)] = _frame_boxes(group)
+    key = look_alike if config.stitch_series else str
+    for t in info:
+        looks[t[0]] = [(frozenset(boxes[t[0]]), key(t[2]))]
     parent = {t[0]: t[0] for t in info}
-    key = label_series if config.stitch_series else str
 
     def root(t: int) -> int:
         while parent[t] != t:
@@ -83,33 +129,29 @@ def stitch_tracks(tracks: pd.DataFrame, config: CondenseConfig) -> tuple[pd.Data
             t = parent[t]
         return t
 
-    def joinable(ra: int, rb: int, same_labels: bool) -> bool:
+    def joinable(ra: int, rb: int) -> bool:
+        """Every shared frame's boxes overlap, and every pair of tracks across the two groups
+        that shares no frame is alike."""
         shared = boxes[ra].keys() & boxes[rb].keys()
-        if not shared:
-            return same_labels
         iou = config.stitch_overlap_iou
-        return iou > 0 and all(min_iou(boxes[ra][f], boxes[rb][f]) >= iou for f in shared)
+        if shared and not (
+            iou > 0 and all(min_iou(boxes[ra][f], boxes[rb][f]) >= iou for f in shared)
+        ):
+            return False
+        return all(ka == kb for fa, ka in looks[ra] for fb, kb in looks[rb] if not fa & fb)
 
     joins = 0
     by_segment: dict[str, list[int]] = {}
     for i, t in enumerate(info):
         by_segment.setdefault(t[1], []).append(i)
     for members in by_segment.values():
-        if len(members) < 2:
-            continue
-        lat = np.array([info[i][3] for i in members])
-        lon = np.array([info[i][4] for i in members])
-        d = haversine_m(lat[:, None], lon[:, None], lat[None, :], lon[None, :])
-        a, b = np.triu_indices(len(members), k=1)
-        close = d[a, b] <= radius
-        order = np.argsort(d[a, b][close], kind="stable")
-        for k in order:
-            ia, ib = members[a[close][k]], members[b[close][k]]
+        for ia, ib in close_pairs(info, members, radius):
             ra, rb = root(info[ia][0]), root(info[ib][0])
-            if ra == rb or not joinable(ra, rb, key(info[ia][2]) == key(info[ib][2])):
+            if ra == rb or not joinable(ra, rb):
                 continue  # already one; or two signs (apart in a shared frame, other labels)
             keep, drop = min(ra, rb), max(ra, rb)
             parent[drop] = keep
+            looks[keep] += looks.pop(drop)
             for f, bx in boxes.pop(drop).items():
                 boxes[keep][f] = np.vstack([boxes[keep][f], bx]) if f in boxes[keep] else bx
             joins += 1

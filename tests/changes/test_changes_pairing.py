@@ -112,8 +112,7 @@ def test_covariance_columns_decide_the_test():
 def test_an_unchanged_sign_gets_the_two_surveys_fused_position():
     # 3 m east apart, no floor; the old sign's covariance 1 m^2 per axis, the new one's 3: the
     # fused east is (0 / 1 + 3 / 3) / (1 / 1 + 1 / 3) = 0.75 m, north 0, and the sign is mapped
-    # there. Alignment never moves it (each survey's own position is a measurement). A moved
-    # pair has none.
+    # there. A moved pair has none.
     old = signs([(0, "R1-1", 0, 0)], cov_ee_m2=[1.0], cov_en_m2=[0.0], cov_nn_m2=[1.0])
     new = signs([(1, "R1-1", 3, 0)], cov_ee_m2=[3.0], cov_en_m2=[0.0], cov_nn_m2=[3.0])
     row = detect_changes(old, new, ChangesConfig(floor_m=0.0)).table.iloc[0]
@@ -127,6 +126,23 @@ def test_an_unchanged_sign_gets_the_two_surveys_fused_position():
     moved = detect_changes(signs(OLD), signs(NEW), SIGMA2).table
     moved = moved[moved["change"] != "unchanged"]
     assert moved["fused_lat"].isna().all() and moved["fused_lon"].isna().all()
+
+
+def test_the_fused_position_is_not_moved_by_the_survey_offset():
+    # three pairs 3 m east apart shift the new survey back by 3 m (the road's offset), so each
+    # pair is unchanged at 0 m; the fused position is still the mean of the two surveys' own
+    # positions, 1.5 m east of each old one (equal covariances)
+    cov = {"cov_ee_m2": [1.0] * 3, "cov_en_m2": [0.0] * 3, "cov_nn_m2": [1.0] * 3}
+    old = signs([(0, "R1-1", 0, 0), (1, "W1-1", 40, 0), (2, "D3-1", 80, 0)], **cov)
+    new = signs([(10, "R1-1", 3, 0), (11, "W1-1", 43, 0), (12, "D3-1", 83, 0)], **cov)
+    r = detect_changes(old, new, ChangesConfig(floor_m=0.0))
+    assert r.summary.shifts["seg_000"]["east_m"] == pytest.approx(3.0, abs=1e-6)
+    t = r.table.sort_values("old_sign_id")
+    assert t["distance_m"].tolist() == pytest.approx([0.0] * 3, abs=1e-6)
+    for east, row in zip((1.5, 41.5, 81.5), t.itertuples(), strict=True):
+        lat, lon = at(east, 0.0)
+        assert (row.fused_lat, row.fused_lon) == (pytest.approx(lat, abs=1e-12),
+                                                  pytest.approx(lon, abs=1e-12))  # fmt: skip
 
 
 def test_fallback_without_covariance_is_said():
@@ -318,6 +334,14 @@ def test_the_evidence_is_looked_for_past_the_survey_offset():
     assert shifted.table.loc[shifted.table["old_sign_id"] == 3, "change"].item() == "unconfirmed"
     unshifted = detect_changes(old, new, cfg, new_detections=sightings((7, "R2-1", 100, 0)))
     assert unshifted.table.loc[unshifted.table["old_sign_id"] == 3, "change"].item() == "removed"
+    # the other way: an added R2-1 at 204 m (new survey's frame) is at 200 m in the old one's;
+    # the old survey's detection there confirms it was seen, one at 208 m is 8 m off
+    added = signs([(10 + k, label, e + 4, n) for k, label, e, n in base] + [(20, "R2-1", 204, 0)])
+    old = signs(base)
+    seen = detect_changes(old, added, cfg, old_detections=sightings((2, "R2-1", 200, 0)))
+    assert seen.table.loc[seen.table["new_sign_id"] == 20, "change"].item() == "unconfirmed"
+    apart = detect_changes(old, added, cfg, old_detections=sightings((2, "R2-1", 208, 0)))
+    assert apart.table.loc[apart.table["new_sign_id"] == 20, "change"].item() == "added"
 
 
 @pytest.mark.parametrize("bad", [{"evidence_m": -1.0}, {"evidence_frames": 0}])

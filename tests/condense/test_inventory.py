@@ -191,6 +191,31 @@ def test_the_signs_of_one_post_share_its_position():
     assert signs.loc[2, ["lat", "lon"]].tolist() == alone
 
 
+def test_a_posts_correlated_covariances_and_the_antimeridian():
+    # two members with cov_en: own parts (less k g^2 = 0) [[2, 1], [1, 2]] and [[2, -1],
+    # [-1, 2]], 2 m apart east: their inverses are [[2, -1], [-1, 2]] / 3 and [[2, 1], [1, 2]]
+    # / 3, summing to [[4, 0], [0, 4]] / 3; the weighted sum is (0, 0) + [[2, 1], [1, 2]] (2,
+    # 0) / 3 = (4, 2) / 3, so the centre is (1, 0.5). A post astride 180 degrees stays a
+    # longitude in [-180, 180].
+    params = InventoryParams(gps_sigma_m=0.0, ellipse_scale=1.0)
+    signs = _signs(pd.DataFrame(), {1: (0, 0), 2: (2, 0)})
+    signs["post_id"] = [0, 0]
+    signs["cov_ee_m2"] = [2.0, 2.0]
+    signs["cov_en_m2"] = [1.0, -1.0]
+    signs["cov_nn_m2"] = [2.0, 2.0]
+    share_post_positions(signs, params)
+    lat, lon = local_en_inverse(LAT0, LON0, 1.0, 0.5)
+    assert signs["lat"].tolist() == pytest.approx([float(lat)] * 2, abs=1e-9)
+    assert signs["lon"].tolist() == pytest.approx([float(lon)] * 2, abs=1e-9)
+    astride = pd.DataFrame({"sign_id": [1, 2], "segment": "seg", "lat": [10.0, 10.0],
+                            "lon": [179.999999, -179.999992], "post_id": [0, 0],
+                            "cov_ee_m2": [1.0, 1.0], "cov_en_m2": [0.0, 0.0],
+                            "cov_nn_m2": [1.0, 1.0]})  # fmt: skip
+    share_post_positions(astride, params)
+    assert (astride["lon"].abs() <= 180.0).all()
+    assert astride["lon"].iloc[0] == astride["lon"].iloc[1]
+
+
 def test_add_inventory_on_no_signs_adds_the_columns():
     out = add_inventory(pd.DataFrame(), pd.DataFrame({"sign_id": pd.Series(dtype=np.int64)}))
     assert set(INVENTORY_COLUMNS) <= set(out.columns)

@@ -8,7 +8,7 @@ import pytest
 
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.stage import condense
-from signhunter.condense.stitch import label_series, stitch_tracks
+from signhunter.condense.stitch import label_series, look_alike, stitch_tracks
 from signhunter.errors import ConfigError
 
 
@@ -76,7 +76,9 @@ def test_a_chain_is_refused_when_the_joined_tracks_would_share_a_frame(make_trac
 
 def test_labels_of_one_series_stitch_other_series_never(make_track):
     # D10-2 (frames 0-1) and D10-3 (frames 3-4), 1 m apart, never together: the mile marker's
-    # digit misread, one sign; R1-1 and R1-2 are one series too; D10-2 and D3-1 are not
+    # digit misread, one sign; R3-2 and R3-4 look alike too (white squares); R1-1 (STOP, a red
+    # octagon) and R1-2 (YIELD, a white triangle) are one series but never alike; D10-2 and
+    # D3-1 are two series
     cams = [(0, 0), (0, 7)]
 
     def pair(first, second):
@@ -86,7 +88,8 @@ def test_labels_of_one_series_stitch_other_series_never(make_track):
         return pd.concat([a, b], ignore_index=True)
 
     assert stitch_tracks(pair("D10-2", "D10-3"), CondenseConfig())[1] == 1
-    assert stitch_tracks(pair("R1-1", "R1-2"), CondenseConfig())[1] == 1
+    assert stitch_tracks(pair("R3-2", "R3-4"), CondenseConfig())[1] == 1
+    assert stitch_tracks(pair("R1-1", "R1-2"), CondenseConfig())[1] == 0
     assert stitch_tracks(pair("D10-2", "D3-1"), CondenseConfig())[1] == 0
     assert stitch_tracks(pair("D10-2", "D10-3"), CondenseConfig(stitch_series=False))[1] == 0
     assert [label_series(x) for x in ("D10-2", "R2-125", "VD-062", "stop")] == [
@@ -95,6 +98,30 @@ def test_labels_of_one_series_stitch_other_series_never(make_track):
         "VD",
         "stop",
     ]
+
+
+def test_codes_the_catalogue_does_not_know_are_alike_by_series_alone():
+    assert look_alike("XX-1") == look_alike("XX-2") == ("XX",)
+    assert look_alike("D10-2") == look_alike("D10-3") != look_alike("D10-9")  # not catalogued
+
+
+def test_every_track_of_a_group_must_be_alike_with_those_it_never_shares_a_frame_with(
+    make_track,
+):
+    # R1-1 (frames 0-2) and W3-1 (frame 1, the same box): one sign boxed twice, joined. A
+    # second W3-1 (frames 4-5, 1 m on) never shares a frame with the R1-1: not alike, so it
+    # stays apart, though it is alike the first W3-1 (under --stitch-same-label too)
+    cams = [(0, 0), (0, 7), (0, 14)]
+    a = make_track(cams, (5.0, 40.0), track_id=1)
+    b = _frames(make_track(cams[1:2], (5.0, 40.2), track_id=2, labels=["W3-1"],
+                           first_detection_id=10), 1)  # fmt: skip
+    c = _frames(make_track(cams[:2], (5.0, 41.0), track_id=3, labels=["W3-1"] * 2,
+                           first_detection_id=20), 4)  # fmt: skip
+    tracks = pd.concat([a, b, c], ignore_index=True)
+    for cfg in (CondenseConfig(), CondenseConfig(stitch_series=False)):
+        out, joins = stitch_tracks(tracks, cfg)
+        assert joins == 1
+        assert out.groupby("detection_id")["track_id"].first().tolist() == [1] * 4 + [3] * 2
 
 
 def test_one_sign_boxed_twice_in_a_frame_is_stitched_whatever_its_labels(make_track):
