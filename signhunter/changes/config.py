@@ -35,6 +35,11 @@ Where each default comes from (docs/changes.md):
   (:mod:`signhunter.changes.evidence`; 0: off). Chosen on the two-year world of seed 6200
   (docs/changes.md, "Seen again"): 15 m and one frame took the added signs' precision from
   0.22 to 0.40 and the removed ones' from 0.21 to 0.25, with no recall lost.
+* ``min_claim_confidence`` 0.5: a sign left unpaired whose own ``confidence`` (condense's
+  learned probability that it is a sign) is under this is ``unconfirmed`` too: a doubtful sign
+  is as likely a false positive of its survey as a change (0: off; tables without the column
+  are not checked). Chosen on seed 6200 beside the evidence: added 0.40 -> 0.44, removed
+  0.25 -> 0.30, no recall lost (0.7 lost removed signs).
 """
 
 from __future__ import annotations
@@ -77,6 +82,7 @@ class ChangesConfig:
     coverage_m: float = 50.0
     evidence_m: float = 15.0
     evidence_frames: int = 1
+    min_claim_confidence: float = 0.5
 
     def __post_init__(self) -> None:
         if not (isinstance(self.level, (int, float)) and 0.0 < self.level < 1.0):
@@ -91,6 +97,14 @@ class ChangesConfig:
             self.evidence_m < 0
         ):
             raise ConfigError(f"changes: evidence_m must be >= 0 metres, got {self.evidence_m!r}")
+        if not (
+            isinstance(self.min_claim_confidence, (int, float))
+            and 0.0 <= self.min_claim_confidence <= 1.0
+        ):
+            raise ConfigError(
+                "changes: min_claim_confidence must be in [0, 1], "
+                f"got {self.min_claim_confidence!r}"
+            )
         if not isinstance(self.evidence_frames, int) or self.evidence_frames < 1:
             raise ConfigError(
                 f"changes: evidence_frames must be a positive integer, got {self.evidence_frames!r}"

@@ -194,6 +194,7 @@ def changes_metadata(config: ChangesConfig, summary: ChangesSummary, old: str, n
             "coverage_m": config.coverage_m,
             "evidence_m": config.evidence_m,
             "evidence_frames": config.evidence_frames,
+            "min_claim_confidence": config.min_claim_confidence,
         },
         "old_source": old,
         "new_source": new,
@@ -296,6 +297,8 @@ def detect_changes(
     _coverage(table, "added", "new", old_cameras, config.coverage_m)
     _evidence(table, "removed", "old", new_detections, summary.shifts, +1.0, config)
     _evidence(table, "added", "new", old_detections, summary.shifts, -1.0, config)
+    _doubtful(table, "removed", "old", old, config.min_claim_confidence)
+    _doubtful(table, "added", "new", new, config.min_claim_confidence)
     summary.coverage = [k for k, c in (("old", old_cameras), ("new", new_cameras)) if c is not None]
     for k in (*CHANGE_TYPES, *NO_CLAIM):
         summary.counts[k] = int((table["change"] == k).sum())
@@ -318,6 +321,19 @@ def _coverage(table, change, side, cameras, ahead_m) -> None:
             table.loc[rows, f"{side}_lat"], table.loc[rows, f"{side}_lon"], cams, ahead_m
         )
         table.loc[rows[~seen], "change"] = UNSURVEYED
+
+
+def _doubtful(table, change, side, signs, min_confidence: float) -> None:
+    """Call ``change`` rows (removed or added) unconfirmed where the sign's own ``confidence``
+    (its survey's ``signs`` table) is under ``min_confidence``."""
+    if min_confidence <= 0 or table.empty or "confidence" not in signs.columns:
+        return
+    ids_all = signs["sign_id"].astype(np.int64)
+    conf = dict(zip(ids_all, signs["confidence"].astype(float), strict=True))
+    rows = table.index[table["change"] == change]
+    ids = table.loc[rows, f"{side}_sign_id"]
+    low = np.array([conf.get(int(i), np.nan) < min_confidence for i in ids], dtype=bool)
+    table.loc[rows[low], "change"] = UNCONFIRMED
 
 
 def _evidence(table, change, side, detections, shifts, sign, config) -> None:

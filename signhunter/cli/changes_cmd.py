@@ -74,6 +74,12 @@ def changes_command(
         "--evidence-frames",
         help="The frames with such a detection that make a sign unconfirmed.",
     ),
+    min_claim_confidence: float = typer.Option(
+        _D.min_claim_confidence,
+        "--min-claim-confidence",
+        help="A sign left unpaired whose own confidence is under this is unconfirmed, not "
+        "removed or added (0: off).",
+    ),
 ) -> None:
     """Pair two surveys of the same roads and classify every sign: unchanged, moved, replaced,
     added or removed.
@@ -95,6 +101,7 @@ def changes_command(
         align=align,
         evidence_m=evidence,
         evidence_frames=evidence_frames,
+        min_claim_confidence=min_claim_confidence,
     )
     dest = resolve_output(output, "changes table")
     old, new = (str(Path(p) / "signs.parquet") if Path(p).is_dir() else p for p in (old, new))
