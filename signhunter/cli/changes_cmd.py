@@ -163,7 +163,8 @@ def render_changes(s, console, where: str = "") -> None:
         )
     if s.coverage:
         console.print(
-            f"coverage: the camera poses of the {' and '.join(s.coverage)} survey "
+            f"coverage: the camera poses of the {' and '.join(s.coverage)} "
+            f"survey{'s' if len(s.coverage) > 1 else ''} "
             f"({s.counts.get(UNSURVEYED, 0)} sign(s) unsurveyed, "
             f"{s.counts.get(UNCONFIRMED, 0)} unconfirmed)",
             soft_wrap=True,
