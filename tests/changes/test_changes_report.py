@@ -29,6 +29,18 @@ def test_the_map_styles_each_change_apart(tmp_path):
     assert 'class="changes-scores"' in page
 
 
+def test_the_claims_left_out_are_drawn_and_counted(tmp_path):
+    # the removed D3-1 scores 0.3: unconfirmed; the legend counts it, its dot is pale orange;
+    # no sign is unsurveyed, so that key is left out of the legend
+    old, new = signs(OLD), signs(NEW)
+    old["confidence"] = [0.9, 0.9, 0.9, 0.3]
+    write_table(new, tmp_path / "signs.parquet", "signs")
+    detect_changes(old, new).write(tmp_path / "changes.parquet")
+    page = build_report(load_run(tmp_path))
+    assert 'class="change unconfirmed"' in page and "unconfirmed (1)" in page
+    assert "#fdd0a2" in page and "unsurveyed (" not in page
+
+
 def test_no_changes_no_section(tmp_path):
     write_table(signs(NEW), tmp_path / "signs.parquet", "signs")
     assert "Changes since" not in build_report(load_run(tmp_path))
