@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from signhunter.boxes import box_iou
 from signhunter.condense.base import Track
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.weighted import WeightedAverage
@@ -62,19 +63,6 @@ def _looks() -> dict[str, tuple]:
     from signhunter.synth.catalogue import catalogue
 
     return {c.code: (c.shape, c.background, c.legend_colour) for c in catalogue()}
-
-
-def min_iou(a: np.ndarray, b: np.ndarray) -> float:
-    """The smallest IoU between any box of ``a`` (k, 4) and any box of ``b`` (m, 4)."""
-    x1 = np.maximum(a[:, None, 0], b[None, :, 0])
-    y1 = np.maximum(a[:, None, 1], b[None, :, 1])
-    x2 = np.minimum(a[:, None, 2], b[None, :, 2])
-    y2 = np.minimum(a[:, None, 3], b[None, :, 3])
-    inter = np.clip(x2 - x1, 0, None) * np.clip(y2 - y1, 0, None)
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    union = area_a[:, None] + area_b[None, :] - inter
-    return float((inter / np.maximum(union, 1e-9)).min())
 
 
 def close_pairs(info: list, members: list[int], radius_m: float) -> list[tuple[int, int]]:
@@ -135,7 +123,7 @@ def stitch_tracks(tracks: pd.DataFrame, config: CondenseConfig) -> tuple[pd.Data
         shared = boxes[ra].keys() & boxes[rb].keys()
         iou = config.stitch_overlap_iou
         if shared and not (
-            iou > 0 and all(min_iou(boxes[ra][f], boxes[rb][f]) >= iou for f in shared)
+            iou > 0 and all(box_iou(boxes[ra][f], boxes[rb][f]).min() >= iou for f in shared)
         ):
             return False
         return all(ka == kb for fa, ka in looks[ra] for fb, kb in looks[rb] if not fa & fb)
