@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from signhunter.condense.stitch import look_alike
-from signhunter.geo import HAVERSINE_R
+from signhunter.geo import haversine_m
 
 DETECTION_COLUMNS = ("segment", "frame", "label", "lat", "lon")
 
@@ -49,10 +49,8 @@ def seen_again(
     looks = sightings["look"].tolist()
     frames = sightings["frame"].to_numpy(np.int64)
     for i, label in enumerate(labels):
-        north = np.radians(s_lat - lat[i]) * HAVERSINE_R
-        east = np.radians(s_lon - lon[i]) * HAVERSINE_R * np.cos(np.radians(lat[i]))
         mine = look_alike(str(label))
         alike = np.fromiter((k == mine for k in looks), dtype=bool, count=len(looks))
-        near = (np.hypot(east, north) <= radius_m) & alike
+        near = (haversine_m(s_lat, s_lon, lat[i], lon[i]) <= radius_m) & alike
         out[i] = len(np.unique(frames[near])) >= min_frames
     return out
