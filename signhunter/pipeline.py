@@ -68,7 +68,6 @@ class RunSummary:
 
 # what a run writes only where the data carries truth; an earlier run's are removed otherwise
 TRUTH_FILES = ("metrics.json", "matches.parquet", "report.html")
-CAMERAS_FILE = "cameras.parquet"  # the survey's camera path: one row per frame
 
 
 def run_pipeline(
@@ -97,6 +96,7 @@ def run_pipeline(
 
 
 def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> RunSummary:
+    from signhunter.changes.coverage import CAMERAS_FILE
     from signhunter.detect.parts import remove_work_dir
     from signhunter.detect.weights import model_info
     from signhunter.engines import make_engine

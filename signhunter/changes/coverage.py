@@ -22,7 +22,7 @@ import pandas as pd
 
 from signhunter.geo import HAVERSINE_R
 
-CAMERAS_FILE = "cameras.parquet"  # what run writes: signhunter.pipeline.CAMERAS_FILE
+CAMERAS_FILE = "cameras.parquet"  # every frame's camera pose: signhunter.pipeline writes it
 MIN_AHEAD_M = 5.0  # nearer than this, a sign leaves the frame (annotate.py's 5 m)
 HALF_FOV_DEG = 32.5
 
@@ -32,6 +32,14 @@ def cameras_of(detections: pd.DataFrame) -> pd.DataFrame:
     cols = ["segment", "frame", "camera_lat", "camera_lon", "camera_heading"]
     cams = detections[cols].dropna().drop_duplicates(["segment", "frame"])
     return cams.drop(columns="frame").reset_index(drop=True)
+
+
+def detections_in(folder: Path) -> pd.DataFrame | None:
+    """The ``detections.parquet`` of a run folder (its camera poses and sightings), or None."""
+    from signhunter.tables import read_table
+
+    path = Path(folder) / "detections.parquet"
+    return read_table(path, "detections") if path.is_file() else None
 
 
 def cameras_in(folder: Path, detections: pd.DataFrame | None = None) -> pd.DataFrame | None:

@@ -75,6 +75,7 @@ def run_years(
     (module docstring). ``truth``: the world's ``truth/signs.parquet`` to score the changes
     against (default: ``<root>/truth/signs.parquet`` where it exists); ``progress`` as
     :func:`~signhunter.pipeline.run_pipeline`'s, its stage names prefixed by the year."""
+    from signhunter.changes.coverage import cameras_in, detections_in
     from signhunter.changes.scoring import score_changes
     from signhunter.changes.stage import detect_changes
     from signhunter.changes.truth import read_truth_signs
@@ -102,15 +103,15 @@ def run_years(
     for (y0, _), (y1, _) in zip(years, years[1:], strict=False):
         old_path = run_dir / str(y0) / "signs.parquet"
         new_path = run_dir / str(y1) / "signs.parquet"
-        old_det, new_det = (_detections(run_dir / str(y)) for y in (y0, y1))
+        old_det, new_det = (detections_in(run_dir / str(y)) for y in (y0, y1))
         result = detect_changes(
             read_table(old_path, "signs"),
             read_table(new_path, "signs"),
             changes_config,
             old_source=str(old_path),
             new_source=str(new_path),
-            old_cameras=_cameras(run_dir / str(y0), old_det),
-            new_cameras=_cameras(run_dir / str(y1), new_det),
+            old_cameras=cameras_in(run_dir / str(y0), old_det),
+            new_cameras=cameras_in(run_dir / str(y1), new_det),
             old_detections=old_det,
             new_detections=new_det,
         )
@@ -126,23 +127,6 @@ def run_years(
             summary.files.append(str(run_dir / str(y1) / SCORES_FILE))
         _rebuild_report(run_dir / str(y1), config)
     return summary
-
-
-def _detections(year_dir: Path):
-    """A year's detections table (the coverage test and the evidence), None without the file."""
-    path = year_dir / "detections.parquet"
-    if not path.is_file():
-        return None
-    from signhunter.tables import read_table
-
-    return read_table(path, "detections")
-
-
-def _cameras(year_dir: Path, detections):
-    """The year's camera path (:func:`~signhunter.changes.coverage.cameras_in`), or None."""
-    from signhunter.changes.coverage import cameras_in
-
-    return cameras_in(year_dir, detections)
 
 
 def _rebuild_report(year_dir: Path, config) -> None:

@@ -128,15 +128,10 @@ def changes_command(
 
 def detections_beside(signs_path: str):
     """The ``detections.parquet`` beside a signs table (its camera poses and sightings), or
-    None."""
-    if signs_path == "-":
-        return None
-    path = Path(signs_path).parent / "detections.parquet"
-    if not path.is_file():
-        return None
-    from signhunter.tables import read_table
+    None (and for standard input)."""
+    from signhunter.changes.coverage import detections_in
 
-    return read_table(path, "detections")
+    return None if signs_path == "-" else detections_in(Path(signs_path).parent)
 
 
 def render_changes(s, console, where: str = "") -> None:
