@@ -95,6 +95,14 @@ class ChangesSummary:
         return any(n for k, n in self.uncertainty.items() if k != SOURCES[0])
 
 
+def shifted(lat, lon, east_m, north_m):
+    """``(lat, lon)`` moved by metres east and north on the Haversine sphere (a road's survey
+    offset: small against the Earth, so the local scale of the start point serves)."""
+    lat = np.asarray(lat, dtype=np.float64)
+    east = np.degrees(east_m / (HAVERSINE_R * np.cos(np.radians(lat))))
+    return lat + np.degrees(north_m / HAVERSINE_R), np.asarray(lon, dtype=np.float64) + east
+
+
 def fused_position(o, n, cov_o: np.ndarray, cov_n: np.ndarray) -> tuple[float, float]:
     """Where two surveys put one unchanged sign together: the mean of the two positions, each
     weighted by the inverse of its covariance (east/north m^2).
@@ -136,8 +144,7 @@ def _row(
         lat, lon = fused
     dist = np.nan
     if o is not None and n is not None:  # Haversine, to the new position less the road's shift
-        a_lat = n["lat"] - np.degrees(shift[1] / HAVERSINE_R)
-        a_lon = n["lon"] - np.degrees(shift[0] / (HAVERSINE_R * np.cos(np.radians(n["lat"]))))
+        a_lat, a_lon = shifted(n["lat"], n["lon"], -shift[0], -shift[1])
         dist = float(haversine_m(o["lat"], o["lon"], a_lat, a_lon))
     return {
         "segment": road,
@@ -353,10 +360,12 @@ def _evidence(table, change, side, detections, shifts, sign, config) -> None:
         if mine.empty or not len(rows):
             continue
         shift = shifts.get(road, {"east_m": 0.0, "north_m": 0.0})
-        lat = table.loc[rows, f"{side}_lat"].to_numpy(np.float64)
-        lon = table.loc[rows, f"{side}_lon"].to_numpy(np.float64)
-        lat = lat + sign * np.degrees(shift["north_m"] / HAVERSINE_R)
-        lon = lon + sign * np.degrees(shift["east_m"] / (HAVERSINE_R * np.cos(np.radians(lat))))
+        lat, lon = shifted(
+            table.loc[rows, f"{side}_lat"].to_numpy(np.float64),
+            table.loc[rows, f"{side}_lon"].to_numpy(np.float64),
+            sign * shift["east_m"],
+            sign * shift["north_m"],
+        )
         labels = table.loc[rows, f"{side}_label"].astype(str).to_numpy()
         seen = seen_again(lat, lon, labels, mine, config.evidence_m, config.evidence_frames)
         table.loc[rows[seen], "change"] = UNCONFIRMED
