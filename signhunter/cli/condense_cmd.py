@@ -56,6 +56,18 @@ def condense_command(
         help="Tracks whose boxes overlap by this IoU in every frame they share are one sign "
         "boxed twice (0: tracks that share a frame are never stitched).",
     ),
+    stitch_max: float = typer.Option(
+        _D.stitch_max_m,
+        "--stitch-max",
+        help="Tracks farther apart than --stitch-radius but within this (m) are stitched by "
+        "the same rules when their positions agree within their own errors (--stitch-gate).",
+    ),
+    stitch_gate: float = typer.Option(
+        _D.stitch_gate,
+        "--stitch-gate",
+        help="The most Mahalanobis d^2 of two tracks' positions under their summed "
+        "covariances for a join beyond --stitch-radius (chi-square, 2 dof: 5.99 is 95 %; 0: off).",
+    ),
     sign_filter: str = sign_filter_option(
         _D.sign_filter,
         "--sign-filter",
@@ -104,6 +116,8 @@ def condense_command(
         stitch_radius_m=stitch_radius,
         stitch_series=stitch_series,
         stitch_overlap_iou=stitch_overlap,
+        stitch_max_m=stitch_max,
+        stitch_gate=stitch_gate,
         sign_filter=sign_filter,
         confidence_model=confidence_model,
         min_confidence=min_confidence,

@@ -25,6 +25,10 @@ class CondenseConfig:
     price is 1 - alpha - beta), the ICM sweep limit and the clustering distance.
     ``stitch_radius_m``: tracks of one label whose signs lie within this distance and that
     never share a frame are one sign, condensed together (``condense.stitch``; 0 turns it off).
+    ``stitch_max_m`` and ``stitch_gate``: tracks farther apart than ``stitch_radius_m`` but
+    within ``stitch_max_m`` are joined by the same rules when their positions agree within
+    their own errors, ``d^2 = D^T (C_a + C_b)^-1 D <= stitch_gate`` (chi-square, two degrees
+    of freedom: 5.99 is 95 %; 0 turns it off; ``condense.stitch``).
     ``sign_filter``: which signs are kept: ``confidence`` (those whose confidence, from the
     logistic model of ``condense.confidence``, is at least ``min_confidence``; None: the
     model's own threshold), ``count`` (those of at least ``min_detections`` detections, or
@@ -41,6 +45,11 @@ class CondenseConfig:
     # series and tracks boxed on top of each other took the pooled F1 from 0.859 to 0.871
     stitch_series: bool = True
     stitch_overlap_iou: float = 0.5
+    # chosen on data/val and data/val2, checked on data/val3 (docs/results.md, "Stitching
+    # within the tracks' own errors"): pooled F1 0.871 -> 0.887 (val3 0.833 -> 0.852), no
+    # true positive lost
+    stitch_max_m: float = 25.0
+    stitch_gate: float = 6.0
     # confidence, not count: cross-validated by segment over 12 annotated segments no model was
     # trained on, with the shipped detector, the learned confidence at its own threshold gave
     # F1 0.819 against the count rule's 0.791 (docs/condense.md, benchmarks/sign_filters.py)
@@ -84,6 +93,10 @@ class CondenseConfig:
             raise ConfigError(
                 f"condense: stitch_radius_m must be >= 0, got {self.stitch_radius_m!r}"
             )
+        for name in ("stitch_max_m", "stitch_gate"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ConfigError(f"condense: {name} must be >= 0, got {value!r}")
         if not (math.isfinite(self.stitch_overlap_iou) and 0 <= self.stitch_overlap_iou <= 1):
             raise ConfigError(
                 f"condense: stitch_overlap_iou must be in [0, 1], got {self.stitch_overlap_iou!r}"

@@ -76,7 +76,7 @@ def condense(
         upstream = dict(tracks.attrs.get("signhunter") or {})
     model = confidence or load_confidence(config.confidence_model)  # a bad file fails first
     inventory = inventory or load_inventory()
-    stitched, signs = condense_all(tracks, config, progress, source)
+    stitched, signs = condense_all(tracks, config, progress, source, inventory)
     n_tracks = int(pd.unique(tracks["track_id"]).size) if len(tracks) else 0
     keep = np.ones(len(signs), dtype=bool)
     if not signs.empty:
@@ -106,6 +106,7 @@ def condense_all(
     config: CondenseConfig | None = None,
     progress: Progress | None = None,
     source: str = "<tracks>",
+    inventory: InventoryParams | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``(stitched tracks, signs)``: one sign per track after stitching, none dropped.
 
@@ -114,7 +115,8 @@ def condense_all(
     detection positions from the sign; ``n_views`` the number of distinct frames; ``fallback``
     the reason a geometric method fell back to the weighted average ("" when it did not).
     Rows are ordered by segment, first frame and sign id. ``progress(done, total)`` is called
-    after each track. Raises :class:`SchemaError` for a malformed table and
+    after each track; ``inventory``: the ray model of stitching's gate (None: the shipped
+    parameters). Raises :class:`SchemaError` for a malformed table and
     :class:`InputError` for a track spread over several segments (both naming ``source``).
     """
     config = config or CondenseConfig()
@@ -125,7 +127,7 @@ def condense_all(
         return tracks, _empty_signs()
     from signhunter.condense.stitch import stitch_tracks
 
-    tracks, _ = stitch_tracks(tracks, config)
+    tracks, _ = stitch_tracks(tracks, config, inventory)
     rows = []
     groups = tracks.groupby("track_id", sort=True)
     for track_id, group in groups:

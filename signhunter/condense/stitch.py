@@ -20,9 +20,20 @@ lie within ``stitch_radius_m`` of each other are the same sign when either
   box the class-wise suppression kept because the classifier named it otherwise). Two signs
   of an assembly stand side by side or one above the other and never overlap so (0: off).
 
-Pairs are joined closest first, and a join is refused when the joined tracks would break
-either rule (union-find over clusters, each keeping its boxes per frame). The series rule, the
-overlap rule and its 0.5 were chosen on data/val and data/val2 (docs/results.md, "Duplicates").
+A sign seen only from afar, in two or three frames, has a position that is uncertain along
+its line of sight by several metres (the range is read from the box's size), so two pieces of
+its track can lie 10-25 m apart. Pairs farther apart than ``stitch_radius_m`` but within
+``stitch_max_m`` are candidates too when their positions agree within the pieces' own errors:
+``d^2 = D^T (C_a + C_b)^-1 D <= stitch_gate`` with ``D`` the east/north difference and ``C``
+each piece's covariance (:func:`piece_covariance`: the spread of its detections' positions and
+the ray model of :mod:`signhunter.condense.inventory`, without the camera GPS error, which
+pieces seconds apart share).
+
+Pairs within ``stitch_radius_m`` are joined closest first, then the gated ones in the order of
+``d^2``; a join is refused when the joined tracks would break either rule (union-find over
+clusters, each keeping its boxes per frame). The series rule, the overlap rule and its 0.5
+were chosen on data/val and data/val2 (docs/results.md, "Duplicates"), the gate and its
+``stitch_max_m`` on the same worlds (docs/results.md, "Stitching within the tracks' own errors").
 
 Input contract: a ``tracks`` DataFrame (the ``tracks`` table's columns); returns the same rows
 with ``track_id`` replaced by the smallest id of each stitched group (other ids unchanged).
@@ -30,6 +41,7 @@ with ``track_id`` replaced by the smallest id of each stitched group (other ids 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
@@ -39,7 +51,8 @@ from scipy.spatial import cKDTree
 from signhunter.boxes import box_iou
 from signhunter.condense.base import Track
 from signhunter.condense.config import CondenseConfig
-from signhunter.condense.weighted import WeightedAverage
+from signhunter.condense.inventory import InventoryParams, load_inventory, position_covariance
+from signhunter.condense.weighted import WeightedAverage, detection_weights
 from signhunter.geo import haversine_m, local_en
 
 
@@ -86,19 +99,63 @@ def close_pairs(info: list, members: list[int], radius_m: float) -> list[tuple[i
     return [(members[a[k]], members[b[k]]) for k in order]
 
 
+def piece_covariance(
+    track: Track, lat: float, lon: float, config: CondenseConfig, params: InventoryParams
+) -> np.ndarray:
+    """The 2x2 east/north covariance (m^2) of one track's weighted-average position for the
+    stitch gate: :func:`~signhunter.condense.inventory.position_covariance` with the camera
+    GPS term and the ellipse calibration left out (both are common to two pieces of one sign)."""
+    own = replace(params, gps_sigma_m=0.0, ellipse_scale=1.0)
+    return position_covariance(track, lat, lon, detection_weights(track, config.weight_d0_m), own)
+
+
+def gated_pairs(
+    info: list, members: list[int], covs: dict[int, np.ndarray], config: CondenseConfig
+) -> list[tuple[int, int]]:
+    """The candidate pairs of ``members`` in the order they are tried: those within
+    ``stitch_radius_m``, closest first; then those within ``stitch_max_m`` whose Mahalanobis
+    ``d^2`` under the sum of their covariances (``covs``, by track id) is at most
+    ``stitch_gate``, smallest first."""
+    radius, gate = config.stitch_radius_m, config.stitch_gate
+    reach = max(radius, config.stitch_max_m) if gate > 0 else radius
+    near, gated = [], []
+    for ia, ib in close_pairs(info, members, reach):
+        a, b = info[ia], info[ib]
+        if haversine_m(a[3], a[4], b[3], b[4]) <= radius:
+            near.append((ia, ib))
+            continue
+        east, north = local_en(a[3], a[4], np.array([b[3]]), np.array([b[4]]))
+        diff = np.array([float(east[0]), float(north[0])])
+        try:
+            d2 = float(diff @ np.linalg.solve(covs[a[0]] + covs[b[0]], diff))
+        except np.linalg.LinAlgError:
+            continue  # a degenerate covariance says nothing: no join beyond the radius
+        if np.isfinite(d2) and d2 <= gate:
+            gated.append((d2, ia, ib))
+    gated.sort()
+    return near + [(ia, ib) for _, ia, ib in gated]
+
+
 def _frame_boxes(group: pd.DataFrame) -> dict[int, np.ndarray]:
     xy = group[["frame", "x1", "y1", "x2", "y2"]].to_numpy(np.float64)
     return {int(f): xy[xy[:, 0] == f, 1:] for f in np.unique(xy[:, 0])}
 
 
-def stitch_tracks(tracks: pd.DataFrame, config: CondenseConfig) -> tuple[pd.DataFrame, int]:
+def stitch_tracks(
+    tracks: pd.DataFrame, config: CondenseConfig, params: InventoryParams | None = None
+) -> tuple[pd.DataFrame, int]:
     """``(tracks with stitched track ids, number of joins)``; no-op when
-    ``config.stitch_radius_m`` is 0."""
+    ``config.stitch_radius_m`` is 0. ``params``: the ray model of the gate's covariances
+    (None: the shipped inventory parameters, read only when the gate is on)."""
     radius = config.stitch_radius_m
     if radius <= 0 or tracks.empty:
         return tracks, 0
+    gate = config.stitch_gate > 0 and config.stitch_max_m > radius
+    if gate and params is None:
+        params = load_inventory()
     weighted = WeightedAverage()
     info = []  # (track_id, segment, label, lat, lon)
+    covs: dict[int, np.ndarray] = {}  # track id -> covariance of its position (gate only)
     boxes: dict[int, dict[int, np.ndarray]] = {}  # cluster root -> frame -> its boxes
     looks: dict[int, list[tuple[frozenset, object]]] = {}  # root -> (frames, key) per track
     for track_id, group in tracks.groupby("track_id", sort=True):
@@ -106,6 +163,8 @@ def stitch_tracks(tracks: pd.DataFrame, config: CondenseConfig) -> tuple[pd.Data
         est = weighted.estimate(track, config)
         info.append((int(track_id), track.segment, est.label, est.lat, est.lon))
         boxes[int(track_id)] = _frame_boxes(group)
+        if gate:
+            covs[int(track_id)] = piece_covariance(track, est.lat, est.lon, config, params)
     key = look_alike if config.stitch_series else str
     for t in info:
         looks[t[0]] = [(frozenset(boxes[t[0]]), key(t[2]))]
@@ -133,7 +192,7 @@ def stitch_tracks(tracks: pd.DataFrame, config: CondenseConfig) -> tuple[pd.Data
     for i, t in enumerate(info):
         by_segment.setdefault(t[1], []).append(i)
     for members in by_segment.values():
-        for ia, ib in close_pairs(info, members, radius):
+        for ia, ib in gated_pairs(info, members, covs, config):
             ra, rb = root(info[ia][0]), root(info[ib][0])
             if ra == rb or not joinable(ra, rb):
                 continue  # already one; or two signs (apart in a shared frame, other labels)

@@ -6,9 +6,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from signhunter.condense.base import Track
 from signhunter.condense.config import CondenseConfig
+from signhunter.condense.inventory import InventoryParams
 from signhunter.condense.stage import condense
-from signhunter.condense.stitch import label_series, look_alike, stitch_tracks
+from signhunter.condense.stitch import label_series, look_alike, piece_covariance, stitch_tracks
 from signhunter.errors import ConfigError
 
 
@@ -59,7 +61,8 @@ def test_stitching_is_on_by_default_and_off_at_radius_zero(broken):
     assert CondenseConfig().stitch_radius_m == 8.0  # chosen on held-out data (results.md)
     assert stitch_tracks(broken, CondenseConfig())[1] == 1
     assert stitch_tracks(broken, CondenseConfig(stitch_radius_m=0.0))[1] == 0
-    assert stitch_tracks(broken, CondenseConfig(stitch_radius_m=0.5))[1] == 0  # 1 m apart
+    near = CondenseConfig(stitch_radius_m=0.5, stitch_gate=0.0)
+    assert stitch_tracks(broken, near)[1] == 0  # 1 m apart
     assert len(condense(broken, CondenseConfig(stitch_radius_m=0.0, sign_filter="none")).table) == 5
 
 
@@ -143,6 +146,52 @@ def test_one_sign_boxed_twice_in_a_frame_is_stitched_whatever_its_labels(make_tr
     assert stitch_tracks(twice(4), CondenseConfig(stitch_overlap_iou=0.7))[1] == 0
 
 
+# the gate's ray model in round numbers: 10 % of the range along the ray, 0.01 rad across
+RAYS = InventoryParams(range_rel_sigma=0.1, bearing_sigma_rad=0.01)
+
+
+def _far_pieces(make_track, second_en, second_camera=(0.0, 0.0)):
+    """Two one-detection pieces of a sign seen from afar: the camera at the origin, heading
+    north, sees it 50 m ahead in frame 0; in frame 3 a camera at ``second_camera`` sees it at
+    ``second_en``."""
+    a = make_track([(0.0, 0.0)], None, offsets=[(50.0, 0.0)], track_id=1)
+    ahead = (second_en[1] - second_camera[1], second_camera[0] - second_en[0])  # forward, left
+    b = make_track([second_camera], None, offsets=[ahead], track_id=2, first_detection_id=1)
+    b = _frames(b, 3)
+    return pd.concat([a, b], ignore_index=True)
+
+
+def test_a_piece_covariance_is_its_ray_model_without_the_camera_gps(make_track):
+    # one detection 50 m straight ahead (north): along the ray (0.1 x 50)^2 = 25 m^2 north,
+    # across it (0.01 x 50)^2 = 0.25 m^2 east; no spread, no GPS term (the pieces share it)
+    track = Track.from_frame(1, "seg", make_track([(0.0, 0.0)], None, offsets=[(50.0, 0.0)]))
+    lat, lon = float(track.lat[0]), float(track.lon[0])
+    gps = InventoryParams(range_rel_sigma=0.1, bearing_sigma_rad=0.01, gps_sigma_m=4.0)
+    cov = piece_covariance(track, lat, lon, CondenseConfig(), gps)
+    np.testing.assert_allclose(cov, [[0.25, 0.0], [0.0, 25.0]], atol=1e-6)
+
+
+def test_pieces_beyond_the_radius_join_when_they_agree_within_their_own_errors(make_track):
+    # 50 m and 65 m ahead, 15 m apart along the line of sight (beyond the 8 m radius):
+    # C_a = diag(0.5^2, 5^2), C_b = diag(0.65^2, 6.5^2), so d^2 = 15^2 / (25 + 42.25)
+    # = 225 / 67.25 = 3.346: within the gate of 6, not within 3.3
+    along = _far_pieces(make_track, (0.0, 65.0))
+    assert stitch_tracks(along, CondenseConfig(), RAYS)[1] == 1
+    assert stitch_tracks(along, CondenseConfig(stitch_gate=3.4), RAYS)[1] == 1
+    assert stitch_tracks(along, CondenseConfig(stitch_gate=3.3), RAYS)[1] == 0
+    assert stitch_tracks(along, CondenseConfig(stitch_gate=0.0), RAYS)[1] == 0  # off
+    assert stitch_tracks(along, CondenseConfig(stitch_max_m=14.0), RAYS)[1] == 0  # too far
+    # 9 m apart across the line of sight (a camera 9 m east, the sign 50 m ahead of it):
+    # d^2 = 9^2 / (0.25 + 0.25) = 162, far outside the gate; 9 m is beyond the radius too
+    across = _far_pieces(make_track, (9.0, 50.0), second_camera=(9.0, 0.0))
+    assert stitch_tracks(across, CondenseConfig(), RAYS)[1] == 0
+    assert stitch_tracks(across, CondenseConfig(stitch_radius_m=10.0), RAYS)[1] == 1
+    # the gate asks the label rule too: a YIELD 15 m on is another sign
+    other = along.copy()
+    other.loc[other["track_id"] == 2, "label"] = "R1-2"
+    assert stitch_tracks(other, CondenseConfig(), RAYS)[1] == 0
+
+
 def test_doubtful_single_sightings_are_dropped(make_track):
     tracks = pd.concat(
         [
@@ -152,6 +201,9 @@ def test_doubtful_single_sightings_are_dropped(make_track):
                        first_detection_id=2),
         ]
     )  # fmt: skip
+    # three signs in one frame, boxed apart (not one sign boxed three times)
+    shift = 40.0 * (tracks["track_id"].to_numpy() - 1)
+    tracks["x1"], tracks["x2"] = np.float32(100 + shift), np.float32(120 + shift)
     cfg = CondenseConfig(sign_filter="count", min_detections=2, single_min_score=0.6)
     assert sorted(condense(tracks, cfg).table["sign_id"]) == [2, 3]
     strict = CondenseConfig(sign_filter="count", min_detections=2, single_min_score=1.0)
@@ -168,6 +220,8 @@ def test_doubtful_single_sightings_are_dropped(make_track):
         ("single_min_score", 1.5),
         ("min_confidence", 1.5),
         ("stitch_overlap_iou", 1.5),
+        ("stitch_gate", -1.0),
+        ("stitch_max_m", float("nan")),
     ],
 )
 def test_bad_settings_are_named(field, value):
