@@ -33,6 +33,7 @@ import numpy as np
 
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.inventory import (
+    FACING_MODELS,
     INVENTORY_COLUMNS,
     InventoryParams,
     add_inventory,
@@ -139,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     chosen = replace(chosen, label_near_px=max(NEAR_PX, key=lambda h: (acc[h], -h)))
     figures["label_accuracy"] = acc[chosen.label_near_px]
     fac = {}
-    for model in ("heading", "bearing"):
+    for model in FACING_MODELS:
         fac[model] = score(replace(chosen, facing_model=model))["facing_error_median_deg"]
         print(f"facing_model {model}: median facing error {fac[model]:.2f} deg")
     chosen = replace(chosen, facing_model=min(fac, key=fac.get))

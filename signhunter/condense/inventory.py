@@ -12,16 +12,21 @@ Beyond the paper. After condensing and the sign filter, every sign gets (docs/co
     sum wins (ties: more votes, then the one seen last); ``label_score`` is its share of the
     whole vote, ``label_runner_up`` the second label (null when there is none) and its share.
 ``side``
-    ``left`` when the mean of the detections' ``left_m``, weighted as the weighted average
-    weighs them (score and nearness: a far sighting on a curve can sit across the heading), is
-    positive (the camera frame: left of the heading is positive, docs/geodesy.md), else
-    ``right``. Chosen on data/val and data/val2 (docs/results.md).
+    ``side_model`` ``path`` (shipped): ``left`` when the sign stands left of the road where it
+    stands, the direction of travel read from the survey's camera poses nearest the sign
+    (:mod:`signhunter.condense.road`), else ``right``. ``offsets``: ``left`` when the mean of
+    the detections' ``left_m``, weighted as the weighted average weighs them, is positive (the
+    camera frame: left of the heading is positive, docs/geodesy.md); on a curve a far sighting
+    sits across the heading. ``path`` was chosen on data/val, data/val2 and data/val3
+    (docs/results.md, "The road at the sign").
 ``facing_deg``
     The azimuth the sign's face points to, clockwise from north. A sign is read from in front,
-    so its face points back toward the cameras that saw it. ``facing_model`` ``heading``: the
-    score-weighted circular mean of ``camera_heading + 180`` (the face is square to the traffic
-    it serves); ``bearing``: the weighted circular mean of the bearings from the sign to each
-    camera (these lean toward the road by the lateral offset, most for near views).
+    so its face points back toward the traffic it serves. ``facing_model`` ``path`` (shipped):
+    the road's direction at the sign (:mod:`signhunter.condense.road`) plus 180; ``heading``:
+    the score-weighted circular mean of ``camera_heading + 180`` over the detections (the face
+    is square to the traffic it serves); ``bearing``: the weighted circular mean of the
+    bearings from the sign to each camera (these lean toward the road by the lateral offset,
+    most for near views). (:func:`sign_fields` alone, without the poses, uses ``heading``.)
 ``first_seen``, ``last_seen``
     The earliest and latest ``time`` (seconds) of the track's detections when the tracks table
     has a ``time`` column; null otherwise (``first_frame``/``last_frame`` always exist).
@@ -59,7 +64,8 @@ from signhunter.errors import ModelError
 from signhunter.geo import local_en, local_en_inverse
 
 INVENTORY_FILE = "condense/inventory.json"  # in signhunter/weights (package data)
-FACING_MODELS = ("heading", "bearing")
+FACING_MODELS = ("heading", "bearing", "path")
+SIDE_MODELS = ("offsets", "path")
 
 # the columns :func:`add_inventory` writes beyond those condense had (label is replaced)
 INVENTORY_COLUMNS: dict[str, str] = {
@@ -84,6 +90,7 @@ class InventoryParams:
 
     label_near_px: float = 30.0
     facing_model: str = "heading"
+    side_model: str = "offsets"
     range_rel_sigma: float = 0.14
     bearing_sigma_rad: float = 0.02
     gps_sigma_m: float = 2.0
@@ -96,9 +103,11 @@ class InventoryParams:
     def __post_init__(self) -> None:
         if self.facing_model not in FACING_MODELS:
             raise ValueError(f"facing_model must be one of {FACING_MODELS}")
+        if self.side_model not in SIDE_MODELS:
+            raise ValueError(f"side_model must be one of {SIDE_MODELS}")
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name != "facing_model" and not (np.isfinite(v) and v >= 0):
+            if f.name not in ("facing_model", "side_model") and not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{f.name} must be a finite number >= 0, got {v!r}")
 
 
@@ -207,12 +216,15 @@ def sign_fields(
     config: CondenseConfig,
 ) -> dict:
     """Every per-sign inventory field of one track (its rows of the tracks table) but the
-    post's, and its ``label``."""
+    post's, and its ``label``. ``side`` and ``facing_deg`` by the track's own detections
+    (``offsets``; ``heading`` or ``bearing``, ``heading`` for ``path``): the ``path`` models
+    need the segment's camera poses (:func:`add_inventory`)."""
     group = group.sort_values(["frame", "detection_id"], kind="stable")
     track = Track.from_frame(0, segment, group)
     label, share, runner, runner_share = label_vote(track.label, vote_weights(group, params))
     w = detection_weights(track, config.weight_d0_m)
     cov = position_covariance(track, sign_lat, sign_lon, w, params)
+    model = "heading" if params.facing_model == "path" else params.facing_model
     times = group["time"].to_numpy(np.float64) if "time" in group else np.array([np.nan])
     times = times[np.isfinite(times)]
     return {
@@ -221,7 +233,7 @@ def sign_fields(
         "label_runner_up": runner,
         "label_runner_up_score": runner_share,
         "side": side_of(track.left, w),
-        "facing_deg": facing_of(track, sign_lat, sign_lon, track.score, params.facing_model),
+        "facing_deg": facing_of(track, sign_lat, sign_lon, track.score, model),
         "first_seen": float(times.min()) if len(times) else np.nan,
         "last_seen": float(times.max()) if len(times) else np.nan,
         "cov_ee_m2": float(cov[0, 0]),
@@ -268,7 +280,30 @@ def add_inventory(
     post_id, slot = group_posts(tracks, out, params)
     out["post_id"], out["slot"] = post_id, slot
     share_post_positions(out, params)
+    if "path" in (params.side_model, params.facing_model):
+        heading, left = road_directions(tracks, out)
+        if params.side_model == "path":
+            out["side"] = np.where(left > 0, "left", "right").astype(object)
+        if params.facing_model == "path":
+            out["facing_deg"] = (heading + 180.0) % 360.0
     return out.astype({k: v for k, v in INVENTORY_COLUMNS.items() if v != "object"})
+
+
+def road_directions(tracks: pd.DataFrame, signs: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """``(heading_deg, left_m)`` of the road at each sign of ``signs`` (in order; at its
+    ``lat``/``lon``, a post's shared position), from the camera poses of its segment in
+    ``tracks`` (:mod:`signhunter.condense.road`)."""
+    from signhunter.condense.road import road_at, segment_poses
+
+    poses = segment_poses(tracks)
+    heading = np.full(len(signs), np.nan)
+    left = np.full(len(signs), np.nan)
+    segment = signs["segment"].astype(str).to_numpy()
+    for name in np.unique(segment):
+        at = np.flatnonzero(segment == name)
+        h, lft = road_at(poses[name], signs["lat"].to_numpy()[at], signs["lon"].to_numpy()[at])
+        heading[at], left[at] = h, lft
+    return heading, left
 
 
 def share_post_positions(signs: pd.DataFrame, params: InventoryParams) -> None:
