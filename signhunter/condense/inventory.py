@@ -282,17 +282,20 @@ def add_inventory(
     share_post_positions(out, params)
     if "path" in (params.side_model, params.facing_model):
         heading, left = road_directions(tracks, out)
+        known = np.isfinite(heading) & np.isfinite(left)  # else the track's own reading stays
         if params.side_model == "path":
-            out["side"] = np.where(left > 0, "left", "right").astype(object)
+            side = np.where(left > 0, "left", "right").astype(object)
+            out["side"] = np.where(known, side, out["side"].to_numpy(object))
         if params.facing_model == "path":
-            out["facing_deg"] = (heading + 180.0) % 360.0
+            facing = (heading + 180.0) % 360.0
+            out["facing_deg"] = np.where(known, facing, out["facing_deg"].to_numpy(np.float64))
     return out.astype({k: v for k, v in INVENTORY_COLUMNS.items() if v != "object"})
 
 
 def road_directions(tracks: pd.DataFrame, signs: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     """``(heading_deg, left_m)`` of the road at each sign of ``signs`` (in order; at its
     ``lat``/``lon``, a post's shared position), from the camera poses of its segment in
-    ``tracks`` (:mod:`signhunter.condense.road`)."""
+    ``tracks`` (:mod:`signhunter.condense.road`); NaN for a sign of a segment without poses."""
     from signhunter.condense.road import road_at, segment_poses
 
     poses = segment_poses(tracks)
@@ -300,6 +303,8 @@ def road_directions(tracks: pd.DataFrame, signs: pd.DataFrame) -> tuple[np.ndarr
     left = np.full(len(signs), np.nan)
     segment = signs["segment"].astype(str).to_numpy()
     for name in np.unique(segment):
+        if name not in poses:
+            continue  # no camera poses of that segment: NaN
         at = np.flatnonzero(segment == name)
         h, lft = road_at(poses[name], signs["lat"].to_numpy()[at], signs["lon"].to_numpy()[at])
         heading[at], left[at] = h, lft

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from signhunter.condense.config import CondenseConfig
-from signhunter.condense.inventory import InventoryParams
+from signhunter.condense.inventory import InventoryParams, road_directions
 from signhunter.condense.road import road_at, segment_poses
 from signhunter.condense.stage import condense
 from signhunter.geo import local_en_inverse
@@ -84,3 +84,11 @@ def test_an_unknown_model_is_named():
         InventoryParams(side_model="lanes")
     with pytest.raises(ValueError, match="facing_model must be one of"):
         InventoryParams(facing_model="sun")
+
+
+def test_a_sign_of_a_segment_without_poses_has_no_road(make_track):
+    tracks = _bend(make_track)
+    signs = pd.DataFrame({"segment": ["seg", "elsewhere"], "lat": [LAT0, LAT0], "lon": [LON0] * 2})
+    heading, left = road_directions(tracks, signs)
+    assert np.isfinite(heading[0]) and np.isfinite(left[0])
+    assert np.isnan(heading[1]) and np.isnan(left[1])
