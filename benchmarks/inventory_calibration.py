@@ -184,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     print("chosen:", json.dumps(asdict(chosen)))
     print("figures:", json.dumps(figures))
     if args.write:
-        from signhunter.modelio import write_header
+        from signhunter.modelio import read_header, write_header
 
         path = default_inventory_path()
         provenance = {
@@ -192,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
             "chosen_on": ", ".join(f"{truth} with {t}" for t, truth in pairs),
             "figures": figures,
         }
+        amended = (read_header(path, "inventory").provenance or {}).get("amended")
+        if amended:  # benchmarks.road_models' record of side_model / facing_model stays
+            provenance["amended"] = amended
         write_header(path, "inventory", {"params": asdict(chosen)}, provenance)
         print(f"wrote {path}")
     return 0

@@ -21,7 +21,6 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from signhunter.condense.inventory import (
     FACING_MODELS,
@@ -29,6 +28,8 @@ from signhunter.condense.inventory import (
     default_inventory_path,
     load_inventory,
 )
+
+WORLD_KEYS = ("side_accuracy", "facing_error_median_deg")
 
 
 def score_models(worlds, params) -> dict:
@@ -56,13 +57,16 @@ def pooled(per: dict) -> tuple[float, float, float]:
     """``(side accuracy, median facing error, p90 facing error)`` over every world."""
     n = sum(v[0] for v in per.values())
     right = sum(v[1] for v in per.values())
-    errors = np.concatenate([v[2] for v in per.values()])
+    errors = np.concatenate([np.zeros(0), *(v[2] for v in per.values())])
+    if not n or not len(errors):
+        return float("nan"), float("nan"), float("nan")
     return right / n, float(np.median(errors)), float(np.percentile(errors, 90))
 
 
 def main(argv: list[str] | None = None) -> int:
     from signhunter.cli.evaluate_cmd import load_truth
     from signhunter.evaluate.inventory import truth_inventory_of
+    from signhunter.tables import read_table
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("pairs", nargs="+", help="TRACKS TRUTH [TRACKS TRUTH ...]")
@@ -75,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     for tracks, truth in pairs:
         ann, segments, _ = load_truth(Path(truth))
         inventory = truth_inventory_of([Path(truth)])
-        worlds[truth] = (pd.read_parquet(tracks), ann, segments, inventory)
+        worlds[truth] = (read_table(tracks, "tracks"), ann, segments, inventory)
     params = load_inventory()
     scores = score_models(worlds, params)
     figures = {}
@@ -86,21 +90,22 @@ def main(argv: list[str] | None = None) -> int:
             "facing_error_median_deg": med,
             "facing_error_p90_deg": p90,
             "per_world": {
-                w: {
-                    "side_accuracy": v[1] / v[0],
-                    "facing_error_median_deg": float(np.median(v[2])),
-                }
-                for w, v in per.items()
+                w: dict(zip(WORLD_KEYS, pooled({w: v})[:2], strict=True)) for w, v in per.items()
             },
         }
         worlds_txt = ", ".join(
-            f"{w} {v[1] / v[0]:.3f} / {np.median(v[2]):.2f}" for w, v in per.items()
+            "{} {:.3f} / {:.2f}".format(w, *pooled({w: v})[:2]) for w, v in per.items()
         )
         print(
             f"side {side:7s} facing {facing:7s}: side {acc:.3f}, facing median {med:.2f} "
             f"p90 {p90:.2f} deg ({worlds_txt})"
         )
-    best = max(scores, key=lambda k: (round(pooled(scores[k])[0], 6), -pooled(scores[k])[1]))
+
+    def rank(key):
+        acc, median, _ = pooled(scores[key])
+        return (np.nan_to_num(round(acc, 6), nan=-1.0), -np.nan_to_num(median, nan=np.inf))
+
+    best = max(scores, key=rank)
     print(f"chosen: side_model {best[0]}, facing_model {best[1]}")
     if args.write:
         from signhunter.modelio import read_header, write_header

@@ -65,8 +65,8 @@ def condense_command(
     stitch_gate: float = typer.Option(
         _D.stitch_gate,
         "--stitch-gate",
-        help="The most Mahalanobis d^2 of two tracks' positions under their summed "
-        "covariances for a join beyond --stitch-radius (chi-square, 2 dof: 5.99 is 95 %; 0: off).",
+        help="The most Mahalanobis d^2 of two tracks' positions under their summed ray-model "
+        "covariances for a join beyond --stitch-radius (a tuned threshold; 0: off).",
     ),
     sign_filter: str = sign_filter_option(
         _D.sign_filter,

@@ -27,8 +27,9 @@ class CondenseConfig:
     never share a frame are one sign, condensed together (``condense.stitch``; 0 turns it off).
     ``stitch_max_m`` and ``stitch_gate``: tracks farther apart than ``stitch_radius_m`` but
     within ``stitch_max_m`` are joined by the same rules when their positions agree within
-    their own errors, ``d^2 = D^T (C_a + C_b)^-1 D <= stitch_gate`` (chi-square, two degrees
-    of freedom: 5.99 is 95 %; 0 turns it off; ``condense.stitch``).
+    their own errors, ``d^2 = D^T (C_a + C_b)^-1 D <= stitch_gate`` (``C``: each track's
+    uncalibrated ray-model covariance, so the gate is a tuned threshold, not a chi-square
+    level; 0 turns it off; ``condense.stitch``).
     ``sign_filter``: which signs are kept: ``confidence`` (those whose confidence, from the
     logistic model of ``condense.confidence``, is at least ``min_confidence``; None: the
     model's own threshold), ``count`` (those of at least ``min_detections`` detections, or
@@ -95,7 +96,8 @@ class CondenseConfig:
             )
         for name in ("stitch_max_m", "stitch_gate"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if not (number and math.isfinite(value) and value >= 0):
                 raise ConfigError(f"condense: {name} must be >= 0, got {value!r}")
         if not (math.isfinite(self.stitch_overlap_iou) and 0 <= self.stitch_overlap_iou <= 1):
             raise ConfigError(

@@ -89,8 +89,8 @@ class InventoryParams:
     """The inventory's constants (module docstring); read from :data:`INVENTORY_FILE`."""
 
     label_near_px: float = 30.0
-    facing_model: str = "heading"
-    side_model: str = "offsets"
+    facing_model: str = "path"  # as shipped (INVENTORY_FILE)
+    side_model: str = "path"
     range_rel_sigma: float = 0.14
     bearing_sigma_rad: float = 0.02
     gps_sigma_m: float = 2.0
@@ -295,19 +295,25 @@ def add_inventory(
 def road_directions(tracks: pd.DataFrame, signs: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     """``(heading_deg, left_m)`` of the road at each sign of ``signs`` (in order; at its
     ``lat``/``lon``, a post's shared position), from the camera poses of its segment in
-    ``tracks`` (:mod:`signhunter.condense.road`); NaN for a sign of a segment without poses."""
+    ``tracks`` that drive its way (turned less than ``road.MAX_TURN_DEG`` from the mean heading
+    of its own track's frames; :mod:`signhunter.condense.road`); NaN where there is no pose."""
     from signhunter.condense.road import road_at, segment_poses
 
     poses = segment_poses(tracks)
+    rad = np.radians(tracks["camera_heading"].to_numpy(np.float64))
+    unit = pd.DataFrame({"s": np.sin(rad), "c": np.cos(rad), "track_id": tracks["track_id"]})
+    mean = unit.groupby("track_id").mean()  # NaN headings drop out of the sums
+    along_of = np.degrees(np.arctan2(mean["s"], mean["c"])) % 360.0
+    along = along_of.reindex(signs["sign_id"].to_numpy()).to_numpy(np.float64)
     heading = np.full(len(signs), np.nan)
     left = np.full(len(signs), np.nan)
     segment = signs["segment"].astype(str).to_numpy()
+    lat, lon = signs["lat"].to_numpy(np.float64), signs["lon"].to_numpy(np.float64)
     for name in np.unique(segment):
         if name not in poses:
-            continue  # no camera poses of that segment: NaN
+            continue  # no camera pose of that segment: NaN
         at = np.flatnonzero(segment == name)
-        h, lft = road_at(poses[name], signs["lat"].to_numpy()[at], signs["lon"].to_numpy()[at])
-        heading[at], left[at] = h, lft
+        heading[at], left[at] = road_at(poses[name], lat[at], lon[at], along[at])
     return heading, left
 
 

@@ -16,3 +16,8 @@ def test_pooled_side_accuracy_and_facing_errors_over_worlds():
     assert acc == pytest.approx(19 / 20)
     assert median == pytest.approx(2.5)
     assert p90 == pytest.approx(3.7)
+
+
+def test_a_world_without_true_positives_pools_to_nan():
+    acc, median, p90 = pooled({"a": (0, 0, np.zeros(0))})
+    assert np.isnan(acc) and np.isnan(median) and np.isnan(p90)

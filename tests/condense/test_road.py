@@ -88,7 +88,35 @@ def test_an_unknown_model_is_named():
 
 def test_a_sign_of_a_segment_without_poses_has_no_road(make_track):
     tracks = _bend(make_track)
-    signs = pd.DataFrame({"segment": ["seg", "elsewhere"], "lat": [LAT0, LAT0], "lon": [LON0] * 2})
+    signs = pd.DataFrame(
+        {"sign_id": [1, 2], "segment": ["seg", "elsewhere"], "lat": [LAT0] * 2, "lon": [LON0] * 2}
+    )
     heading, left = road_directions(tracks, signs)
     assert np.isfinite(heading[0]) and np.isfinite(left[0])
     assert np.isnan(heading[1]) and np.isnan(left[1])
+
+
+def test_poses_of_the_other_pass_and_broken_poses_are_not_read(make_track):
+    # a road driven north (poses at (0, 0) and (0, 20) see a sign 5 m east, at 40 m north: on
+    # the right) and then south: the southbound poses (-3, 42) and (-3, 38) are the nearest
+    # (sqrt(64 + 4) m), but turned 180 degrees from the frames that saw the sign. Read from
+    # them the sign would be 8 m left (l = -e cos 180 = e) and face north; from the
+    # northbound poses it is 5 m right (l = -e = -5) and faces 180
+    north = make_track([(0, 0), (0, 20)], (5.0, 40.0), track_id=1)
+    south = make_track([(-3, 42), (-3, 38)], (-8.0, 10.0), track_id=2, heading=180.0,
+                       first_detection_id=10)  # fmt: skip
+    south["frame"] = np.int32([2, 3])
+    south["x1"], south["x2"] = np.float32(300), np.float32(320)
+    broken = make_track([(0, 30)], (40.0, 90.0), track_id=3, first_detection_id=20)
+    broken["frame"] = np.int32([4])
+    broken["camera_heading"] = np.float32(np.nan)  # a pose without a heading is not read
+    tracks = pd.concat([north, south, broken], ignore_index=True)
+    assert sorted(segment_poses(tracks)["seg"]["frame"]) == [0, 1, 2, 3]
+    cfg = CondenseConfig(sign_filter="none", stitch_radius_m=0.0)
+    path = InventoryParams(side_model="path", facing_model="path")
+    sign = condense(tracks, cfg, inventory=path).table.set_index("sign_id").loc[1]
+    assert sign["side"] == "right"
+    assert sign["facing_deg"] == pytest.approx(180.0, abs=1e-3)
+    # without the sign's own heading every pose is read: the southbound ones
+    heading, left = road_at(segment_poses(tracks)["seg"], *local_en_inverse(LAT0, LON0, 5, 40))
+    assert heading[0] == pytest.approx(180.0) and left[0] == pytest.approx(8.0, abs=1e-3)
