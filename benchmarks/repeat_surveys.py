@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from signhunter.changes.coverage import cameras_in, detections_in
+from signhunter.changes.coverage import surveys_in
 from signhunter.changes.stage import detect_changes
 from signhunter.cli.evaluate_cmd import load_truth
 from signhunter.evaluate.stage import evaluate
@@ -48,16 +48,7 @@ def truth_of(signs: pd.DataFrame, world: Path, year: str) -> pd.DataFrame:
 
 def score_pair(world: Path, run: Path, old: str, new: str, recondense: bool) -> list[dict]:
     s_old, s_new = year_signs(run, old, recondense), year_signs(run, new, recondense)
-    dets = [detections_in(run / y) for y in (old, new)]
-    cams = [cameras_in(run / y, d) for y, d in zip((old, new), dets, strict=True)]
-    changes = detect_changes(
-        s_old,
-        s_new,
-        old_cameras=cams[0],
-        new_cameras=cams[1],
-        old_detections=dets[0],
-        new_detections=dets[1],
-    ).table
+    changes = detect_changes(s_old, s_new, **surveys_in(run / old, run / new)).table
     t_old, t_new = truth_of(s_old, world, old), truth_of(s_new, world, new)
     rows = []
     for c in changes[changes["change"] == "unchanged"].itertuples(index=False):

@@ -53,6 +53,18 @@ def cameras_in(folder: Path, detections: pd.DataFrame | None = None) -> pd.DataF
     return None if detections is None else cameras_of(detections)
 
 
+def surveys_in(old_folder: Path, new_folder: Path) -> dict:
+    """What two run folders tell :func:`~signhunter.changes.stage.detect_changes` beyond their
+    signs: ``old_cameras``, ``new_cameras`` (:func:`cameras_in`) and ``old_detections``,
+    ``new_detections`` (:func:`detections_in`), as its keyword arguments."""
+    out = {}
+    for side, folder in (("old", old_folder), ("new", new_folder)):
+        detections = detections_in(folder)
+        out[f"{side}_cameras"] = cameras_in(folder, detections)
+        out[f"{side}_detections"] = detections
+    return out
+
+
 def covered(lat: np.ndarray, lon: np.ndarray, cameras: pd.DataFrame, ahead_m: float) -> np.ndarray:
     """Per place (``lat``, ``lon`` arrays): whether any camera of ``cameras`` had it in view."""
     lat, lon = np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64)

@@ -75,7 +75,7 @@ def run_years(
     (module docstring). ``truth``: the world's ``truth/signs.parquet`` to score the changes
     against (default: ``<root>/truth/signs.parquet`` where it exists); ``progress`` as
     :func:`~signhunter.pipeline.run_pipeline`'s, its stage names prefixed by the year."""
-    from signhunter.changes.coverage import cameras_in, detections_in
+    from signhunter.changes.coverage import surveys_in
     from signhunter.changes.scoring import score_changes
     from signhunter.changes.stage import detect_changes
     from signhunter.changes.truth import read_truth_signs
@@ -103,17 +103,13 @@ def run_years(
     for (y0, _), (y1, _) in zip(years, years[1:], strict=False):
         old_path = run_dir / str(y0) / "signs.parquet"
         new_path = run_dir / str(y1) / "signs.parquet"
-        old_det, new_det = (detections_in(run_dir / str(y)) for y in (y0, y1))
         result = detect_changes(
             read_table(old_path, "signs"),
             read_table(new_path, "signs"),
             changes_config,
             old_source=str(old_path),
             new_source=str(new_path),
-            old_cameras=cameras_in(run_dir / str(y0), old_det),
-            new_cameras=cameras_in(run_dir / str(y1), new_det),
-            old_detections=old_det,
-            new_detections=new_det,
+            **surveys_in(run_dir / str(y0), run_dir / str(y1)),
         )
         result.summary.old_year, result.summary.new_year = y0, y1
         result.metadata.update(old_year=y0, new_year=y1)

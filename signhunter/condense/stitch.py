@@ -78,10 +78,11 @@ def _looks() -> dict[str, tuple]:
     return {c.code: (c.shape, c.background, c.legend_colour) for c in catalogue()}
 
 
-def close_pairs(info: list, members: list[int], radius_m: float) -> list[tuple[int, int]]:
+def close_pairs(info: list, members: list[int], radius_m: float) -> list[tuple[int, int, float]]:
     """The pairs of ``members`` (indices into ``info``, one segment's tracks) whose signs lie
-    within ``radius_m``, closest first (Haversine; candidates from a k-d tree in the flat frame
-    about the first sign, so a long segment's thousands of tracks cost no n x n matrix)."""
+    within ``radius_m``, closest first, each with its Haversine distance (candidates from a k-d
+    tree in the flat frame about the first sign, so a long segment's thousands of tracks cost
+    no n x n matrix)."""
     if len(members) < 2:
         return []
     lat = np.array([info[i][3] for i in members])
@@ -96,7 +97,7 @@ def close_pairs(info: list, members: list[int], radius_m: float) -> list[tuple[i
     keep = d <= radius_m
     a, b, d = a[keep], b[keep], d[keep]
     order = np.lexsort((b, a, d))  # closest first; ties in index order, as before
-    return [(members[a[k]], members[b[k]]) for k in order]
+    return [(members[a[k]], members[b[k]], float(d[k])) for k in order]
 
 
 def piece_covariance(
@@ -119,9 +120,9 @@ def gated_pairs(
     radius, gate = config.stitch_radius_m, config.stitch_gate
     reach = max(radius, config.stitch_max_m) if gate > 0 else radius
     near, gated = [], []
-    for ia, ib in close_pairs(info, members, reach):
+    for ia, ib, dist in close_pairs(info, members, reach):
         a, b = info[ia], info[ib]
-        if haversine_m(a[3], a[4], b[3], b[4]) <= radius:
+        if dist <= radius:
             near.append((ia, ib))
             continue
         east, north = local_en(a[3], a[4], np.array([b[3]]), np.array([b[4]]))
