@@ -34,6 +34,11 @@ def train_confidence_command(
         15.0, "--radius", help="A sign within this many metres of a truth sign is true."
     ),
     l2: float = typer.Option(1.0, "--l2", help="Ridge penalty on the standardised weights."),
+    features: str = typer.Option(
+        "",
+        "--features",
+        help="The cues to weigh, comma-separated (docs/condense.md); default: every cue.",
+    ),
     method: str = typer.Option(_D.method, "--method", help="The condensing method."),
     stitch_radius: float = typer.Option(
         _D.stitch_radius_m, "--stitch-radius", help="As `condense --stitch-radius`."
@@ -48,7 +53,7 @@ def train_confidence_command(
     from rich.markup import escape
 
     from signhunter.cli.evaluate_cmd import load_truth
-    from signhunter.condense.confidence import save_confidence
+    from signhunter.condense.confidence import FEATURES, save_confidence
     from signhunter.condense.confidence_fit import (
         labelled_signs,
         train_confidence,
@@ -68,6 +73,15 @@ def train_confidence_command(
             "table, in order, or none",
             ", ".join(map(str, truth)),
         )
+    names = [f.strip() for f in features.split(",") if f.strip()] or list(FEATURES)
+    unknown = [f for f in names if f not in FEATURES]
+    if unknown:
+        raise ConfigError(
+            f"--features: unknown cue {unknown[0]!r}: expected one of {', '.join(FEATURES)}"
+        )
+    if len(set(names)) != len(names):
+        raise ConfigError(f"--features names a cue twice: {features}")
+    params["features"] = ",".join(names)  # the command recorded names what was weighed
     config = replace(_D, method=method, stitch_radius_m=stitch_radius)
     console = stderr_console()
     sets = []
@@ -89,7 +103,7 @@ def train_confidence_command(
         sets.append(labelled)
     try:
         provenance = {"command": training_command("confidence", paths, params)}
-        model = train_confidence(sets, l2=l2, provenance=provenance)
+        model = train_confidence(sets, l2=l2, names=names, provenance=provenance)
     except ValueError as err:
         raise InputError(str(err), ", ".join(map(str, paths))) from None
     figures = training_figures(sets, model)

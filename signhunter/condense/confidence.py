@@ -7,13 +7,13 @@ for two frames), so no cut on the number of detections separates the two (docs/c
 has the figures). What does separate them is several weak cues together: how many detections,
 how sure each was, how large the sign grew in the frame, how close the camera came, whether
 another sign lies right beside it (a fragment of that one's track), whether the track was cut
-short by the end of the segment. A logistic regression weighs them; it is fitted on condensed
+short by the end of the segment, how sure the crop classifier was of the label and that the
+crop is a sign at all, whether the box has the shape of the sign its label names, how far from
+the road it stands, whether a stronger track of a look-alike label lies beside it (the cues:
+:mod:`signhunter.condense.cues`). A logistic regression weighs them; it is fitted on condensed
 signs labelled true or false by matching against annotated segments that no other model was
-trained on (``signhunter train confidence``), and stored as JSON (no pickles).
-
-Input contract of :func:`sign_features`: the tracks table after stitching (``track_id`` is the
-sign's id) and the signs condensed from it, *before* any sign is dropped (the nearest-sign cue
-looks at all of them). Every feature is finite for every sign.
+trained on (``signhunter train confidence``), and stored as JSON (no pickles). A model names
+the cues it weighs, so a model of fewer cues still loads and predicts.
 """
 
 from __future__ import annotations
@@ -27,23 +27,24 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from signhunter.condense.cues import FEATURES, NEAREST_CAP_M, sign_features
 from signhunter.errors import ConfigError, ModelError
-from signhunter.geo import haversine_m
 from signhunter.modelio import header_doc, parse_header
 
 KIND = "confidence"  # its header's kind (signhunter.modelio)
-NEAREST_CAP_M = 100.0  # a sign with no other within this is "alone"; log-distance capped
-
-# name -> what it measures (the order is the shipped model's)
-FEATURES: dict[str, str] = {
-    "log_detections": "log of the number of detections in the sign's track",
-    "mean_score": "mean detection score",
-    "max_score": "highest detection score",
-    "log_max_height_px": "log of the tallest box of the track (pixels)",
-    "log_min_range_m": "log of the closest predicted camera-to-sign range (metres, at least 1)",
-    "log_nearest_m": "log of the distance to the nearest other sign of the segment (0.5-100 m)",
-    "at_segment_end": "1 when the track reaches the segment's first or last frame, else 0",
-}
+__all__ = [
+    "FEATURES",
+    "KIND",
+    "NEAREST_CAP_M",
+    "ConfidenceModel",
+    "best_threshold",
+    "default_confidence_path",
+    "fit_confidence",
+    "kept_f1",
+    "load_confidence",
+    "save_confidence",
+    "sign_features",
+]
 
 
 def default_confidence_path() -> Path:
@@ -51,66 +52,6 @@ def default_confidence_path() -> Path:
     from signhunter.weights import shipped
 
     return shipped("condense/confidence.json")
-
-
-def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
-    """One row per sign of ``signs`` (same order), one column per name of :data:`FEATURES`.
-
-    ``tracks``: the stitched tracks (``track_id`` = ``sign_id``), with the ``tracks`` columns;
-    ``signs``: every sign condensed from them (module docstring).
-    """
-    if signs.empty:
-        return pd.DataFrame({name: pd.Series(dtype=np.float64) for name in FEATURES})
-    t = tracks.assign(
-        _h=(tracks["y2"] - tracks["y1"]).astype(np.float64),
-        _r=np.hypot(tracks["forward_m"], tracks["left_m"]).astype(np.float64),
-    )
-    g = t.groupby("track_id", sort=False)
-    per = pd.DataFrame(
-        {
-            "n": g.size(),
-            "mean_score": g["score"].mean(),
-            "max_score": g["score"].max(),
-            "h": g["_h"].max(),
-            "r": g["_r"].min(),
-        }
-    )
-    ends = t.groupby("segment", sort=False)["frame"].agg(["min", "max"])
-    ids = signs["sign_id"].to_numpy(np.int64)
-    per = per.reindex(ids)
-    if per["n"].isna().any():
-        missing = ids[per["n"].isna().to_numpy()][:3].tolist()
-        raise ValueError(f"signs {missing} have no detections in the tracks table")
-    seg = signs["segment"].astype(str).to_numpy()
-    first = ends.reindex(seg)["min"].to_numpy()
-    last = ends.reindex(seg)["max"].to_numpy()
-    at_end = (signs["first_frame"].to_numpy() <= first) | (signs["last_frame"].to_numpy() >= last)
-    out = pd.DataFrame(
-        {
-            "log_detections": np.log(per["n"].to_numpy(np.float64)),
-            "mean_score": per["mean_score"].to_numpy(np.float64),
-            "max_score": per["max_score"].to_numpy(np.float64),
-            "log_max_height_px": np.log(np.maximum(per["h"].to_numpy(np.float64), 1.0)),
-            "log_min_range_m": np.log(np.maximum(per["r"].to_numpy(np.float64), 1.0)),
-            "log_nearest_m": np.log(np.clip(_nearest_m(signs), 0.5, NEAREST_CAP_M)),
-            "at_segment_end": at_end.astype(np.float64),
-        }
-    )
-    return out[list(FEATURES)]
-
-
-def _nearest_m(signs: pd.DataFrame) -> np.ndarray:
-    """Distance from each sign to the nearest other sign of its segment (the cap when alone)."""
-    out = np.full(len(signs), NEAREST_CAP_M)
-    lat = signs["lat"].to_numpy(np.float64)
-    lon = signs["lon"].to_numpy(np.float64)
-    for _, idx in signs.groupby("segment", sort=False).indices.items():
-        if len(idx) < 2:
-            continue
-        d = haversine_m(lat[idx, None], lon[idx, None], lat[None, idx], lon[None, idx])
-        np.fill_diagonal(d, np.inf)
-        out[idx] = d.min(axis=1)
-    return out
 
 
 @dataclass(frozen=True)

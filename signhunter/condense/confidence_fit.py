@@ -94,12 +94,16 @@ def strongest_first_labels(signs: pd.DataFrame, truth: pd.DataFrame, radius_m: f
 
 
 def train_confidence(
-    sets: Sequence[LabelledSigns], l2: float = 1.0, provenance: dict | None = None
+    sets: Sequence[LabelledSigns],
+    l2: float = 1.0,
+    provenance: dict | None = None,
+    names: Sequence[str] | None = None,
 ) -> ConfidenceModel:
-    """One model over the signs of every set (pooled; the threshold maximises the pooled F1)."""
+    """One model over the signs of every set (pooled; the threshold maximises the pooled F1),
+    weighing the cues ``names`` (None: every cue)."""
     if not sets:
         raise ValueError("no labelled signs to fit the confidence model on")
-    return fit_confidence(*pooled(sets), l2=l2, provenance=provenance)
+    return fit_confidence(*pooled(sets), l2=l2, names=names, provenance=provenance)
 
 
 def pooled(sets: Sequence[LabelledSigns]) -> tuple[pd.DataFrame, np.ndarray, int]:

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
-from signhunter.condense.confidence import load_confidence
+from signhunter.condense.confidence import FEATURES, load_confidence
 from signhunter.tables import read_table, write_table
 from tests.cli.test_condense_evaluate_export_cmd import annotations_frame, tracks_frame
 
@@ -74,6 +74,28 @@ def test_train_confidence_writes_a_model_condense_reads(runner, tmp_path):
     )
     assert r.exit_code == 0, r.output
     assert len(read_table(signs_path, "signs")) == 3
+
+
+def test_train_confidence_weighs_the_cues_it_is_given(runner, tmp_path):
+    app = build_app()
+    tables, truth = _tables(tmp_path)
+    out = tmp_path / "conf.json"
+    truths = ["--truth", str(truth[0]), "--truth", str(truth[1])]
+    args = ["train", "confidence", *map(str, tables), "--out", str(out), *truths]
+    r = runner.invoke(app, [*args, "--features", "log_detections, max_score"])
+    assert r.exit_code == 0, r.output
+    model = load_confidence(out)
+    assert model.features == ("log_detections", "max_score")
+    assert "--features log_detections,max_score" in model.provenance["command"]
+    r = runner.invoke(app, args)  # default: every cue
+    assert load_confidence(out).features == tuple(FEATURES)
+    for bad, message in (
+        ("colour", "unknown cue 'colour': expected one of log_detections"),
+        ("max_score,max_score", "names a cue twice"),
+    ):
+        r = runner.invoke(app, [*args, "--features", bad])
+        assert r.exit_code != 0 and message in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
 
 
 def test_train_confidence_errors_are_one_line(runner, tmp_path):

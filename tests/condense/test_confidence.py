@@ -59,6 +59,18 @@ def test_features_are_what_the_track_says(make_track):
     assert f.loc[3, "log_nearest_m"] == pytest.approx(math.log(NEAREST_CAP_M))
     # the table's frames run 0..9: track 1 starts at 0, track 3 ends at 9, track 2 does neither
     assert f["at_segment_end"].to_dict() == {1: 1.0, 2: 0.0, 3: 1.0}
+    # no crop classifier columns: the class score is the detection score, the sign score 1
+    assert f.loc[1, "mean_class_score"] == pytest.approx((0.5 + 0.7 + 0.9) / 3)
+    assert f["mean_sign_score"].tolist() == [1.0, 1.0, 1.0]
+    # track 1's boxes are 20 x 20, 20 x 20, 20 x 64: median aspect 1, a STOP sign's (R1-1)
+    assert f["aspect_mismatch"].tolist() == pytest.approx([0.0, 0.0, 0.0])
+    # signs 5 m (tracks 1 and 3) and 8 m (track 2) right of the cameras
+    assert np.exp(f["log_lateral_m"]).tolist() == pytest.approx([5.0, 8.0, 5.0], abs=0.02)
+    # all three are STOP signs: track 2 (1 detection) lies 3 m from track 1 (3 detections);
+    # track 3 (1 detection) has only track 1 stronger, 360 m away: the cap; track 1 has none
+    assert math.exp(f.loc[2, "log_stronger_alike_m"]) == pytest.approx(3.0, abs=0.05)
+    assert f.loc[1, "log_stronger_alike_m"] == pytest.approx(math.log(NEAREST_CAP_M))
+    assert f.loc[3, "log_stronger_alike_m"] == pytest.approx(math.log(NEAREST_CAP_M))
     assert np.isfinite(f.to_numpy()).all()
 
 
@@ -99,9 +111,9 @@ def test_prediction_is_the_logistic_of_the_standardised_sum():
     "kw, message",
     [
         ({"features": ("colour",)}, "unknown feature 'colour': expected one of"),
-        ({"weights": (1.0,)}, "weights has 1 values, expected 7"),
-        ({"scale": (0.0,) * 7}, "scale must be > 0"),
-        ({"mean": (math.nan,) * 7}, "mean holds a value that is not finite"),
+        ({"weights": (1.0,)}, f"weights has 1 values, expected {len(FEATURES)}"),
+        ({"scale": (0.0,) * len(FEATURES)}, "scale must be > 0"),
+        ({"mean": (math.nan,) * len(FEATURES)}, "mean holds a value that is not finite"),
         ({"threshold": 1.5}, "threshold must be in"),
         ({"bias": math.inf}, "bias must be finite"),
     ],
@@ -116,8 +128,8 @@ finite = st.floats(-50, 50, allow_nan=False)
 
 @settings(max_examples=40, deadline=None)
 @given(
-    weights=st.lists(finite, min_size=7, max_size=7),
-    scale=st.lists(st.floats(0.01, 50), min_size=7, max_size=7),
+    weights=st.lists(finite, min_size=len(FEATURES), max_size=len(FEATURES)),
+    scale=st.lists(st.floats(0.01, 50), min_size=len(FEATURES), max_size=len(FEATURES)),
     bias=finite,
     threshold=st.floats(0, 1),
 )

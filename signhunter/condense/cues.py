@@ -1,0 +1,147 @@
+"""What a condensed sign's track says about whether it is a real sign: the confidence model's
+cues (:mod:`signhunter.condense.confidence` weighs them).
+
+Input contract of :func:`sign_features`: the tracks table after stitching (``track_id`` is the
+sign's id) and the signs condensed from it, *before* any sign is dropped (the neighbour cues
+look at all of them). ``class_score`` and ``sign_score`` are read where the tracks have them
+(a two-stage detector writes them); without them the class score is the detection score and
+the sign score is 1. Every feature is finite for every sign.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pandas as pd
+
+from signhunter.geo import haversine_m
+
+NEAREST_CAP_M = 100.0  # a sign with no other within this is "alone"; log-distance capped
+MIN_LATERAL_M = 0.5  # the lateral cue's floor (log of it)
+
+# name -> what it measures (the first seven are those of the first shipped model)
+FEATURES: dict[str, str] = {
+    "log_detections": "log of the number of detections in the sign's track",
+    "mean_score": "mean detection score",
+    "max_score": "highest detection score",
+    "log_max_height_px": "log of the tallest box of the track (pixels)",
+    "log_min_range_m": "log of the closest predicted camera-to-sign range (metres, at least 1)",
+    "log_nearest_m": "log of the distance to the nearest other sign of the segment (0.5-100 m)",
+    "at_segment_end": "1 when the track reaches the segment's first or last frame, else 0",
+    "mean_class_score": "mean score of the track's label from the crop classifier",
+    "mean_sign_score": "mean probability that a crop is a sign at all (the crop classifier)",
+    "aspect_mismatch": "|log| of the median box aspect over the catalogue aspect of its label",
+    "log_lateral_m": "log of the median lateral offset of the sign from the camera (0.5 m up)",
+    "log_stronger_alike_m": "log of the distance to the nearest sign of a look-alike label "
+    "with a stronger track (more detections, then a higher mean score; 0.5-100 m)",
+}
+
+
+def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
+    """One row per sign of ``signs`` (same order), one column per name of :data:`FEATURES`.
+
+    ``tracks``: the stitched tracks (``track_id`` = ``sign_id``), with the ``tracks`` columns;
+    ``signs``: every sign condensed from them (module docstring).
+    """
+    if signs.empty:
+        return pd.DataFrame({name: pd.Series(dtype=np.float64) for name in FEATURES})
+    score = tracks["score"].astype(np.float64)
+    t = tracks.assign(
+        _h=(tracks["y2"] - tracks["y1"]).astype(np.float64),
+        _r=np.hypot(tracks["forward_m"], tracks["left_m"]).astype(np.float64),
+        _class=tracks["class_score"].astype(np.float64) if "class_score" in tracks else score,
+        _sign=tracks["sign_score"].astype(np.float64) if "sign_score" in tracks else 1.0,
+        _aspect=((tracks["x2"] - tracks["x1"]) / (tracks["y2"] - tracks["y1"]).clip(lower=1.0))
+        .clip(lower=1e-3)
+        .astype(np.float64),
+        _lateral=tracks["left_m"].abs().astype(np.float64),
+    )
+    g = t.groupby("track_id", sort=False)
+    per = pd.DataFrame(
+        {
+            "n": g.size(),
+            "mean_score": g["score"].mean(),
+            "max_score": g["score"].max(),
+            "h": g["_h"].max(),
+            "r": g["_r"].min(),
+            "class": g["_class"].mean(),
+            "sign": g["_sign"].mean(),
+            "aspect": g["_aspect"].median(),
+            "lateral": g["_lateral"].median(),
+        }
+    )
+    ends = t.groupby("segment", sort=False)["frame"].agg(["min", "max"])
+    ids = signs["sign_id"].to_numpy(np.int64)
+    per = per.reindex(ids)
+    if per["n"].isna().any():
+        missing = ids[per["n"].isna().to_numpy()][:3].tolist()
+        raise ValueError(f"signs {missing} have no detections in the tracks table")
+    seg = signs["segment"].astype(str).to_numpy()
+    first = ends.reindex(seg)["min"].to_numpy()
+    last = ends.reindex(seg)["max"].to_numpy()
+    at_end = (signs["first_frame"].to_numpy() <= first) | (signs["last_frame"].to_numpy() >= last)
+    out = pd.DataFrame(
+        {
+            "log_detections": np.log(per["n"].to_numpy(np.float64)),
+            "mean_score": per["mean_score"].to_numpy(np.float64),
+            "max_score": per["max_score"].to_numpy(np.float64),
+            "log_max_height_px": np.log(np.maximum(per["h"].to_numpy(np.float64), 1.0)),
+            "log_min_range_m": np.log(np.maximum(per["r"].to_numpy(np.float64), 1.0)),
+            "log_nearest_m": np.log(np.clip(nearest_m(signs), 0.5, NEAREST_CAP_M)),
+            "at_segment_end": at_end.astype(np.float64),
+            "mean_class_score": per["class"].to_numpy(np.float64),
+            "mean_sign_score": per["sign"].to_numpy(np.float64),
+            "aspect_mismatch": aspect_mismatch(per["aspect"].to_numpy(np.float64), signs["label"]),
+            "log_lateral_m": np.log(np.maximum(per["lateral"].to_numpy(np.float64), MIN_LATERAL_M)),
+            "log_stronger_alike_m": np.log(np.clip(stronger_alike_m(signs), 0.5, NEAREST_CAP_M)),
+        }
+    )
+    return out[list(FEATURES)]
+
+
+def nearest_m(signs: pd.DataFrame, among: np.ndarray | None = None) -> np.ndarray:
+    """Distance from each sign to the nearest other sign of its segment (the cap when alone).
+    ``among`` (n x n bool, optional): which other signs count for each sign (row)."""
+    out = np.full(len(signs), NEAREST_CAP_M)
+    lat = signs["lat"].to_numpy(np.float64)
+    lon = signs["lon"].to_numpy(np.float64)
+    for _, idx in signs.groupby("segment", sort=False).indices.items():
+        if len(idx) < 2:
+            continue
+        d = haversine_m(lat[idx, None], lon[idx, None], lat[None, idx], lon[None, idx])
+        np.fill_diagonal(d, np.inf)
+        if among is not None:
+            d = np.where(among[np.ix_(idx, idx)], d, np.inf)
+        out[idx] = np.minimum(d.min(axis=1), NEAREST_CAP_M)
+    return out
+
+
+def stronger_alike_m(signs: pd.DataFrame) -> np.ndarray:
+    """Distance from each sign to the nearest sign of its segment whose label looks alike
+    (:func:`signhunter.condense.stitch.look_alike`) and whose track is stronger: more
+    detections, or as many and a higher mean score (the cap when there is none). A fragment
+    of a sign's track, or a second track of one sign, lies near a stronger alike one."""
+    from signhunter.condense.stitch import look_alike
+
+    keys = pd.factorize(pd.Series([look_alike(lab) for lab in signs["label"]], dtype=object))[0]
+    n = signs["n_detections"].to_numpy(np.float64)
+    s = signs["score"].to_numpy(np.float64)
+    stronger = (n[None, :] > n[:, None]) | ((n[None, :] == n[:, None]) & (s[None, :] > s[:, None]))
+    return nearest_m(signs, stronger & (keys[None, :] == keys[:, None]))
+
+
+def aspect_mismatch(aspect: np.ndarray, labels: pd.Series) -> np.ndarray:
+    """``|log(aspect / catalogue aspect)|`` per sign: a board read as a sign of another shape
+    is boxed wider or narrower than that sign; 0 for a label the catalogue does not know."""
+    known = _catalogue_aspects()
+    want = np.array([known.get(str(lab), np.nan) for lab in labels], dtype=np.float64)
+    out = np.abs(np.log(np.asarray(aspect, np.float64) / want))
+    return np.where(np.isfinite(out), out, 0.0)
+
+
+@lru_cache(maxsize=1)
+def _catalogue_aspects() -> dict[str, float]:
+    from signhunter.synth.catalogue import catalogue
+
+    return {c.code: c.aspect for c in catalogue()}
