@@ -4,8 +4,8 @@ cues (:mod:`signhunter.condense.confidence` weighs them).
 Input contract of :func:`sign_features`: the tracks table after stitching (``track_id`` is the
 sign's id) and the signs condensed from it, *before* any sign is dropped (the neighbour cues
 look at all of them). ``class_score`` and ``sign_score`` are read where the tracks have them
-(a two-stage detector writes them); without them the class score is the detection score and
-the sign score is 1. Every feature is finite for every sign.
+(a two-stage detector writes them); without them (or where a value is not finite) the class
+score is the detection score and the sign score is 1. Every feature is finite for every sign.
 """
 
 from __future__ import annotations
@@ -50,8 +50,8 @@ def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
     t = tracks.assign(
         _h=(tracks["y2"] - tracks["y1"]).astype(np.float64),
         _r=np.hypot(tracks["forward_m"], tracks["left_m"]).astype(np.float64),
-        _class=tracks["class_score"].astype(np.float64) if "class_score" in tracks else score,
-        _sign=tracks["sign_score"].astype(np.float64) if "sign_score" in tracks else 1.0,
+        _class=_column(tracks, "class_score", score),
+        _sign=_column(tracks, "sign_score", 1.0),
         _aspect=((tracks["x2"] - tracks["x1"]) / (tracks["y2"] - tracks["y1"]).clip(lower=1.0))
         .clip(lower=1e-3)
         .astype(np.float64),
@@ -98,6 +98,16 @@ def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
         }
     )
     return out[list(FEATURES)]
+
+
+def _column(tracks: pd.DataFrame, name: str, fallback) -> pd.Series:
+    """``tracks[name]`` as floats, ``fallback`` (a Series or a number) where it is missing or
+    not finite."""
+    default = pd.Series(fallback, index=tracks.index, dtype=np.float64)
+    if name not in tracks.columns:
+        return default
+    values = pd.to_numeric(tracks[name], errors="coerce").astype(np.float64)
+    return values.where(np.isfinite(values), default)
 
 
 def nearest_m(signs: pd.DataFrame, among: np.ndarray | None = None) -> np.ndarray:

@@ -78,3 +78,14 @@ def test_classifier_scores_are_averaged_over_the_track(make_track):
     assert f["mean_class_score"] == pytest.approx((0.9 + 0.5) / 2)
     assert f["mean_sign_score"] == pytest.approx((0.98 + 0.5) / 2)
     assert f["aspect_mismatch"] == pytest.approx(math.log(1.3 / 0.8), rel=1e-5)
+
+
+def test_missing_classifier_scores_fall_back_per_detection(make_track):
+    a = make_track([(0, 0), (0, 10)], (5.0, 40.0), track_id=1, scores=[0.5, 0.7])
+    a["class_score"] = [0.9, np.nan]  # the second detection's class score is the score, 0.7
+    a["sign_score"] = [np.nan, 0.5]  # the first's sign score is 1
+    stitched, signs = condense_all(a, CondenseConfig(sign_filter="none"))
+    f = sign_features(stitched, signs).iloc[0]
+    assert f["mean_class_score"] == pytest.approx((0.9 + 0.7) / 2)
+    assert f["mean_sign_score"] == pytest.approx((1.0 + 0.5) / 2)
+    assert np.isfinite(f.to_numpy()).all()
