@@ -34,8 +34,8 @@ def train_confidence_command(
         15.0, "--radius", help="A sign within this many metres of a truth sign is true."
     ),
     l2: float = typer.Option(1.0, "--l2", help="Ridge penalty on the standardised weights."),
-    features: str = typer.Option(
-        "",
+    features: str | None = typer.Option(
+        None,
         "--features",
         help="The cues to weigh, comma-separated (docs/condense.md); default: every cue.",
     ),
@@ -73,7 +73,9 @@ def train_confidence_command(
             "table, in order, or none",
             ", ".join(map(str, truth)),
         )
-    names = [f.strip() for f in features.split(",") if f.strip()] or list(FEATURES)
+    names = list(FEATURES) if features is None else [f.strip() for f in features.split(",")]
+    if not all(names):
+        raise ConfigError(f"--features: an empty cue name in {features!r}")
     unknown = [f for f in names if f not in FEATURES]
     if unknown:
         raise ConfigError(

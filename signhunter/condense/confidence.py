@@ -101,12 +101,13 @@ class ConfidenceModel:
             )
 
     def predict(self, features: pd.DataFrame) -> np.ndarray:
-        """The confidence of each row of ``features`` (columns named as :attr:`features`)."""
+        """The confidence of each row of ``features`` (columns named as :attr:`features`); a NaN
+        cue counts as its training mean (it adds nothing to the sum)."""
         missing = [f for f in self.features if f not in features.columns]
         if missing:
             raise ValueError(f"features table lacks {', '.join(missing)}")
         x = features[list(self.features)].to_numpy(np.float64)
-        z = (x - np.asarray(self.mean)) / np.asarray(self.scale)
+        z = standardised(x, np.asarray(self.mean), np.asarray(self.scale))
         return _sigmoid(self.bias + z @ np.asarray(self.weights))
 
     def to_dict(self) -> dict:
@@ -137,6 +138,12 @@ class ConfidenceModel:
             raise ModelError(str(err), source) from None
 
 
+def standardised(x: np.ndarray, mean: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``(x - mean) / scale``, 0 where ``x`` is NaN (a cue not read: its mean)."""
+    z = (x - mean) / scale
+    return np.where(np.isnan(z), 0.0, z)
+
+
 def _sigmoid(z: np.ndarray) -> np.ndarray:
     return np.exp(-np.logaddexp(0.0, -z))
 
@@ -154,7 +161,9 @@ def fit_confidence(
     signs exist (so a dropped true sign costs recall).
 
     ``l2``: the ridge penalty on the standardised weights (not on the bias); deterministic
-    (L-BFGS from zero). Raises ValueError with fewer than two signs of either kind.
+    (L-BFGS from zero). A NaN cue (not read for that sign) is left out of its mean and scale
+    and counts as the mean. Raises ValueError with fewer than two signs of either kind or an
+    infinite cue.
     """
     from scipy.optimize import minimize
 
@@ -168,12 +177,15 @@ def fit_confidence(
             f"true and {int((y == 0).sum())} false"
         )
     x = features[list(names)].to_numpy(np.float64)
-    if not np.isfinite(x).all():
-        raise ValueError("a feature value is not finite")
-    mean = x.mean(axis=0)
-    scale = x.std(axis=0)
+    if np.isinf(x).any():
+        raise ValueError("a feature value is infinite")
+    read = np.isfinite(x)  # NaN: a cue that could not be read for that sign
+    count = read.sum(axis=0)
+    mean = np.where(count > 0, np.where(read, x, 0.0).sum(axis=0) / np.maximum(count, 1), 0.0)
+    var = np.where(read, (x - mean) ** 2, 0.0).sum(axis=0) / np.maximum(count, 1)
+    scale = np.sqrt(var)
     scale[scale <= 1e-12] = 1.0  # a constant feature: its weight stays ~0 under the penalty
-    z = (x - mean) / scale
+    z = standardised(x, mean, scale)
 
     def loss(w: np.ndarray) -> tuple[float, np.ndarray]:
         s = w[0] + z @ w[1:]

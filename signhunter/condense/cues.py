@@ -4,12 +4,16 @@ cues (:mod:`signhunter.condense.confidence` weighs them).
 Input contract of :func:`sign_features`: the tracks table after stitching (``track_id`` is the
 sign's id) and the signs condensed from it, *before* any sign is dropped (the neighbour cues
 look at all of them). ``class_score`` and ``sign_score`` are read where the tracks have them
-(a two-stage detector writes them); without them (or where a value is not finite) the class
-score is the detection score and the sign score is 1. Every feature is finite for every sign.
+(a two-stage detector writes them). A cue that cannot be read for a sign is NaN: the class and
+sign scores of a track none of whose detections has them (a one-stage model's table), the
+aspect of a label the catalogue does not know (a real-photograph code such as ``gtsdb-40``).
+The model reads NaN as the cue's mean over its training signs, so it adds nothing to the sum
+(:class:`signhunter.condense.confidence.ConfidenceModel`); every other cue is finite.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
@@ -29,7 +33,7 @@ FEATURES: dict[str, str] = {
     "log_min_range_m": "log of the closest predicted camera-to-sign range (metres, at least 1)",
     "log_nearest_m": "log of the distance to the nearest other sign of the segment (0.5-100 m)",
     "at_segment_end": "1 when the track reaches the segment's first or last frame, else 0",
-    "mean_class_score": "mean score of the track's label from the crop classifier",
+    "mean_class_score": "mean of the crop classifier's score of each detection's own label",
     "mean_sign_score": "mean probability that a crop is a sign at all (the crop classifier)",
     "aspect_mismatch": "|log| of the median box aspect over the catalogue aspect of its label",
     "log_lateral_m": "log of the median lateral offset of the sign from the camera (0.5 m up)",
@@ -46,12 +50,11 @@ def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
     """
     if signs.empty:
         return pd.DataFrame({name: pd.Series(dtype=np.float64) for name in FEATURES})
-    score = tracks["score"].astype(np.float64)
     t = tracks.assign(
         _h=(tracks["y2"] - tracks["y1"]).astype(np.float64),
         _r=np.hypot(tracks["forward_m"], tracks["left_m"]).astype(np.float64),
-        _class=_column(tracks, "class_score", score),
-        _sign=_column(tracks, "sign_score", 1.0),
+        _class=_column(tracks, "class_score"),
+        _sign=_column(tracks, "sign_score"),
         _aspect=((tracks["x2"] - tracks["x1"]) / (tracks["y2"] - tracks["y1"]).clip(lower=1.0))
         .clip(lower=1e-3)
         .astype(np.float64),
@@ -71,7 +74,7 @@ def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
             "lateral": g["_lateral"].median(),
         }
     )
-    ends = t.groupby("segment", sort=False)["frame"].agg(["min", "max"])
+    ends = t.groupby(t["segment"].astype(str), sort=False)["frame"].agg(["min", "max"])
     ids = signs["sign_id"].to_numpy(np.int64)
     per = per.reindex(ids)
     if per["n"].isna().any():
@@ -100,19 +103,22 @@ def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
     return out[list(FEATURES)]
 
 
-def _column(tracks: pd.DataFrame, name: str, fallback) -> pd.Series:
-    """``tracks[name]`` as floats, ``fallback`` (a Series or a number) where it is missing or
-    not finite."""
-    default = pd.Series(fallback, index=tracks.index, dtype=np.float64)
+def _column(tracks: pd.DataFrame, name: str) -> pd.Series:
+    """``tracks[name]`` as floats, NaN where it is missing or not finite (a group's mean skips
+    them; a group of none is NaN)."""
     if name not in tracks.columns:
-        return default
+        return pd.Series(np.nan, index=tracks.index, dtype=np.float64)
     values = pd.to_numeric(tracks[name], errors="coerce").astype(np.float64)
-    return values.where(np.isfinite(values), default)
+    return values.where(np.isfinite(values))
 
 
-def nearest_m(signs: pd.DataFrame, among: np.ndarray | None = None) -> np.ndarray:
+def nearest_m(
+    signs: pd.DataFrame, among: Callable[[np.ndarray], np.ndarray] | None = None
+) -> np.ndarray:
     """Distance from each sign to the nearest other sign of its segment (the cap when alone).
-    ``among`` (n x n bool, optional): which other signs count for each sign (row)."""
+    ``among`` (optional): given one segment's row positions ``idx`` (k of them), a k x k bool
+    array of which other signs count for each sign (row); built per segment, so memory grows
+    with the largest segment, not the run."""
     out = np.full(len(signs), NEAREST_CAP_M)
     lat = signs["lat"].to_numpy(np.float64)
     lon = signs["lon"].to_numpy(np.float64)
@@ -122,7 +128,7 @@ def nearest_m(signs: pd.DataFrame, among: np.ndarray | None = None) -> np.ndarra
         d = haversine_m(lat[idx, None], lon[idx, None], lat[None, idx], lon[None, idx])
         np.fill_diagonal(d, np.inf)
         if among is not None:
-            d = np.where(among[np.ix_(idx, idx)], d, np.inf)
+            d = np.where(among(idx), d, np.inf)
         out[idx] = np.minimum(d.min(axis=1), NEAREST_CAP_M)
     return out
 
@@ -137,17 +143,24 @@ def stronger_alike_m(signs: pd.DataFrame) -> np.ndarray:
     keys = pd.factorize(pd.Series([look_alike(lab) for lab in signs["label"]], dtype=object))[0]
     n = signs["n_detections"].to_numpy(np.float64)
     s = signs["score"].to_numpy(np.float64)
-    stronger = (n[None, :] > n[:, None]) | ((n[None, :] == n[:, None]) & (s[None, :] > s[:, None]))
-    return nearest_m(signs, stronger & (keys[None, :] == keys[:, None]))
+
+    def stronger_alike(idx: np.ndarray) -> np.ndarray:
+        ni, si, ki = n[idx], s[idx], keys[idx]
+        stronger = (ni[None, :] > ni[:, None]) | (
+            (ni[None, :] == ni[:, None]) & (si[None, :] > si[:, None])
+        )
+        return stronger & (ki[None, :] == ki[:, None])
+
+    return nearest_m(signs, stronger_alike)
 
 
 def aspect_mismatch(aspect: np.ndarray, labels: pd.Series) -> np.ndarray:
     """``|log(aspect / catalogue aspect)|`` per sign: a board read as a sign of another shape
-    is boxed wider or narrower than that sign; 0 for a label the catalogue does not know."""
+    is boxed wider or narrower than that sign; NaN for a label the catalogue does not know
+    (the model reads it as the cue's training mean)."""
     known = _catalogue_aspects()
     want = np.array([known.get(str(lab), np.nan) for lab in labels], dtype=np.float64)
-    out = np.abs(np.log(np.asarray(aspect, np.float64) / want))
-    return np.where(np.isfinite(out), out, 0.0)
+    return np.abs(np.log(np.asarray(aspect, np.float64) / want))
 
 
 @lru_cache(maxsize=1)

@@ -88,10 +88,12 @@ def test_train_confidence_weighs_the_cues_it_is_given(runner, tmp_path):
     assert model.features == ("log_detections", "max_score")
     assert "--features log_detections,max_score" in model.provenance["command"]
     r = runner.invoke(app, args)  # default: every cue
+    assert r.exit_code == 0, r.output
     assert load_confidence(out).features == tuple(FEATURES)
     for bad, message in (
         ("colour", "unknown cue 'colour': expected one of log_detections"),
         ("max_score,max_score", "names a cue twice"),
+        (",", "an empty cue name"),
     ):
         r = runner.invoke(app, [*args, "--features", bad])
         assert r.exit_code != 0 and message in r.stderr

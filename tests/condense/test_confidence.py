@@ -59,9 +59,8 @@ def test_features_are_what_the_track_says(make_track):
     assert f.loc[3, "log_nearest_m"] == pytest.approx(math.log(NEAREST_CAP_M))
     # the table's frames run 0..9: track 1 starts at 0, track 3 ends at 9, track 2 does neither
     assert f["at_segment_end"].to_dict() == {1: 1.0, 2: 0.0, 3: 1.0}
-    # no crop classifier columns: the class score is the detection score, the sign score 1
-    assert f.loc[1, "mean_class_score"] == pytest.approx((0.5 + 0.7 + 0.9) / 3)
-    assert f["mean_sign_score"].tolist() == [1.0, 1.0, 1.0]
+    # no crop classifier columns: those two cues are not read (NaN: the model's mean)
+    assert f[["mean_class_score", "mean_sign_score"]].isna().all().all()
     # track 1's boxes are 20 x 20, 20 x 20, 20 x 64: median aspect 1, a STOP sign's (R1-1)
     assert f["aspect_mismatch"].tolist() == pytest.approx([0.0, 0.0, 0.0])
     # signs 5 m (tracks 1 and 3) and 8 m (track 2) right of the cameras
@@ -71,7 +70,7 @@ def test_features_are_what_the_track_says(make_track):
     assert math.exp(f.loc[2, "log_stronger_alike_m"]) == pytest.approx(3.0, abs=0.05)
     assert f.loc[1, "log_stronger_alike_m"] == pytest.approx(math.log(NEAREST_CAP_M))
     assert f.loc[3, "log_stronger_alike_m"] == pytest.approx(math.log(NEAREST_CAP_M))
-    assert np.isfinite(f.to_numpy()).all()
+    assert np.isfinite(f.drop(columns=["mean_class_score", "mean_sign_score"]).to_numpy()).all()
 
 
 def test_no_signs_no_features():
@@ -105,6 +104,52 @@ def test_prediction_is_the_logistic_of_the_standardised_sum():
     assert model.predict(x)[0] == pytest.approx(1 / (1 + math.exp(-z)))
     with pytest.raises(ValueError, match="lacks mean_score"):
         model.predict(x.drop(columns="mean_score"))
+
+
+def test_a_cue_not_read_counts_as_its_mean():
+    model = ConfidenceModel(
+        features=("mean_score", "mean_sign_score"),
+        mean=(0.5, 0.9),
+        scale=(0.25, 0.1),
+        weights=(2.0, 3.0),
+        bias=-1.0,
+    )
+    x = pd.DataFrame({"mean_score": [1.0, 1.0], "mean_sign_score": [np.nan, 0.9]})
+    z = -1.0 + 2.0 * (1.0 - 0.5) / 0.25  # the sign score at its mean adds 0 either way
+    assert model.predict(x) == pytest.approx([1 / (1 + math.exp(-z))] * 2)
+
+
+def test_fit_leaves_unread_cues_out_of_mean_and_scale():
+    rng = np.random.default_rng(1)
+    n = 60
+    truth = np.arange(n) % 2 == 0
+    x = pd.DataFrame({"mean_score": np.where(truth, 0.8, 0.2) + 0.05 * rng.normal(size=n)})
+    x["mean_sign_score"] = np.where(np.arange(n) < 40, 0.5 + np.arange(n) % 3, np.nan)
+    model = fit_confidence(x, truth, int(truth.sum()), names=("mean_score", "mean_sign_score"))
+    read = x["mean_sign_score"].dropna()
+    assert model.mean[1] == pytest.approx(read.mean())
+    assert model.scale[1] == pytest.approx(read.std(ddof=0))
+    assert np.isfinite(model.predict(x)).all()
+    with pytest.raises(ValueError, match="infinite"):
+        fit_confidence(x.assign(mean_score=np.inf), truth, int(truth.sum()), names=("mean_score",))
+
+
+def test_a_model_of_the_first_seven_cues_still_filters(make_track):
+    # the model shipped before the twelve cues, kept as it was written
+    from pathlib import Path
+
+    first = load_confidence(Path(__file__).parent / "data" / "confidence-seven-cues.json")
+    assert first.features == tuple(FEATURES)[:7] and first.threshold == 0.35
+    result = condense(
+        _three_tracks(make_track), CondenseConfig(stitch_radius_m=0.0), confidence=first
+    )
+    features = sign_features(
+        *condense_all(
+            _three_tracks(make_track), CondenseConfig(stitch_radius_m=0.0, sign_filter="none")
+        )
+    )
+    want = first.predict(features) >= 0.35
+    assert len(result.table) == int(want.sum()) and result.summary.dropped == int((~want).sum())
 
 
 @pytest.mark.parametrize(

@@ -62,9 +62,11 @@ def test_signs_of_other_segments_are_never_neighbours():
 def test_aspect_mismatch_is_the_log_ratio_to_the_catalogue():
     # R2-130 (speed limit) is 24 x 30 in: aspect 0.8; D3-1 (street name) 36 x 8 in: 4.5
     got = aspect_mismatch(
-        np.array([0.8, 1.6, 1.5, 2.0]), pd.Series(["R2-130", "R2-130", "D3-1", "??"])
+        np.array([0.8, 1.6, 1.5, 2.0]), pd.Series(["R2-130", "R2-130", "D3-1", "gtsdb-40"])
     )
-    assert got == pytest.approx([0.0, math.log(2.0), math.log(4.5 / 1.5), 0.0])
+    # a label the catalogue does not know is not read (NaN: the model's mean)
+    assert got[:3] == pytest.approx([0.0, math.log(2.0), math.log(4.5 / 1.5)])
+    assert np.isnan(got[3])
 
 
 def test_classifier_scores_are_averaged_over_the_track(make_track):
@@ -80,12 +82,14 @@ def test_classifier_scores_are_averaged_over_the_track(make_track):
     assert f["aspect_mismatch"] == pytest.approx(math.log(1.3 / 0.8), rel=1e-5)
 
 
-def test_missing_classifier_scores_fall_back_per_detection(make_track):
+def test_classifier_scores_that_are_missing_are_left_out(make_track):
     a = make_track([(0, 0), (0, 10)], (5.0, 40.0), track_id=1, scores=[0.5, 0.7])
-    a["class_score"] = [0.9, np.nan]  # the second detection's class score is the score, 0.7
-    a["sign_score"] = [np.nan, 0.5]  # the first's sign score is 1
-    stitched, signs = condense_all(a, CondenseConfig(sign_filter="none"))
-    f = sign_features(stitched, signs).iloc[0]
-    assert f["mean_class_score"] == pytest.approx((0.9 + 0.7) / 2)
-    assert f["mean_sign_score"] == pytest.approx((1.0 + 0.5) / 2)
-    assert np.isfinite(f.to_numpy()).all()
+    b = make_track([(0, 300)], (5.0, 340.0), track_id=2, first_detection_id=2)
+    t = pd.concat([a, b], ignore_index=True)
+    t["class_score"] = [0.9, np.nan, np.nan]  # track 2 has none
+    t["sign_score"] = [np.nan, 0.5, np.inf]
+    stitched, signs = condense_all(t, CondenseConfig(sign_filter="none"))
+    f = sign_features(stitched, signs).set_index(signs["sign_id"])
+    assert f.loc[1, "mean_class_score"] == pytest.approx(0.9)  # the mean of those it has
+    assert f.loc[1, "mean_sign_score"] == pytest.approx(0.5)
+    assert np.isnan(f.loc[2, "mean_class_score"]) and np.isnan(f.loc[2, "mean_sign_score"])
