@@ -147,6 +147,10 @@ def condense_command(
         )
     if s.dropped:
         note += f"; {s.dropped} of {s.signs} dropped by the {s.sign_filter} filter"
+    if s.unread_cues:
+        note += "; confidence cues not read, counted as their mean: " + ", ".join(
+            f"{cue} for {n} of {s.signs}" for cue, n in s.unread_cues.items()
+        )
     console.print(
         f"condense: {s.detections} detections in {s.tracks} tracks -> {s.kept} signs "
         f"(method {s.method}{note}) -> {where}",

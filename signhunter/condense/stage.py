@@ -42,6 +42,9 @@ class CondenseSummary:
     dropped: int  # by the filter
     sign_filter: str
     fallbacks: dict[str, int] = field(default_factory=dict)
+    # per cue of the confidence model: how many signs it could not be read for (counted as the
+    # cue's training mean; condense/cues.py), the cues read for every sign left out
+    unread_cues: dict[str, int] = field(default_factory=dict)
 
     @property
     def kept(self) -> int:
@@ -79,8 +82,12 @@ def condense(
     stitched, signs = condense_all(tracks, config, progress, source, inventory)
     n_tracks = int(pd.unique(tracks["track_id"]).size) if len(tracks) else 0
     keep = np.ones(len(signs), dtype=bool)
+    unread: dict[str, int] = {}
     if not signs.empty:
-        signs["confidence"] = model.predict(sign_features(stitched, signs)).astype(np.float32)
+        features = sign_features(stitched, signs)
+        missing = features[list(model.features)].isna().sum()
+        unread = {str(k): int(v) for k, v in missing.items() if v}
+        signs["confidence"] = model.predict(features).astype(np.float32)
         if config.sign_filter == "confidence":
             cut = model.threshold if config.min_confidence is None else config.min_confidence
             keep = signs["confidence"].to_numpy() >= cut
@@ -97,6 +104,7 @@ def condense(
         dropped=int((~keep).sum()),
         sign_filter=config.sign_filter,
         fallbacks=fallback_counts(kept),
+        unread_cues=unread,
     )
     return StageResult("condense", kept, summary, condense_metadata(upstream, config, source))
 

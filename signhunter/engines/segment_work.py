@@ -225,8 +225,18 @@ def merge_signs(results: list, config):
         dropped=sum(r.summary.dropped for r in results),
         sign_filter=config.sign_filter,
         fallbacks=fallback_counts(signs),
+        unread_cues=_summed(r.summary.unread_cues for r in results),
     )
     return signs, summary
+
+
+def _summed(counts) -> dict[str, int]:
+    """Per key, the sum of the counts of several dicts (in the order keys first appear)."""
+    out: dict[str, int] = {}
+    for c in counts:
+        for k, v in c.items():
+            out[k] = out.get(k, 0) + int(v)
+    return out
 
 
 def model_dir_arg(model_dir) -> str | None:

@@ -120,6 +120,22 @@ def test_condense_file_to_file(runner, app, tmp_path, method):
     assert signs.attrs["signhunter"]["condense"]["method"] == method
 
 
+def test_condense_says_which_confidence_cues_it_could_not_read(runner, app, tmp_path):
+    # no crop classifier scores: the shipped model's two classifier cues are not read for
+    # either sign; with them, every cue is
+    write_table(tracks_frame(), tmp_path / "tracks.parquet", "tracks")
+    out = tmp_path / "signs.parquet"
+    r = runner.invoke(app, ["condense", str(tmp_path / "tracks.parquet"), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    note = "confidence cues not read, counted as their mean: "
+    assert note + "mean_class_score for 2 of 2, mean_sign_score for 2 of 2" in r.stderr
+    scored = tracks_frame().assign(class_score=0.9, sign_score=0.95)
+    write_table(scored, tmp_path / "scored.parquet", "tracks")
+    r = runner.invoke(app, ["condense", str(tmp_path / "scored.parquet"), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "cues not read" not in r.stderr
+
+
 def test_condense_stitch_options_reach_the_stage(runner, app, tmp_path):
     write_table(tracks_frame(), tmp_path / "tracks.parquet", "tracks")
     out = tmp_path / "signs.parquet"
