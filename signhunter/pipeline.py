@@ -23,12 +23,16 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from signhunter.condense.config import CondenseConfig
 from signhunter.detect.config import DetectConfig
 from signhunter.engines import EngineConfig
 from signhunter.evaluate.config import EvaluateConfig
 from signhunter.report.config import ReportConfig
+
+if TYPE_CHECKING:
+    from signhunter.condense.stage import CondenseSummary
 from signhunter.track.config import TrackConfig
 
 # progress(stage, done, total, info): one display for the whole run
@@ -64,6 +68,7 @@ class RunSummary:
     seconds: dict[str, float] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
     removed: list[str] = field(default_factory=list)  # an earlier run's files this one replaced
+    condense: CondenseSummary | None = None  # what condense dropped, the cues it could not read
 
 
 # what a run writes only where the data carries truth; an earlier run's are removed otherwise
@@ -170,6 +175,7 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
         upstream=tracked.metadata,
     )
     summary.signs = len(condensed.table)
+    summary.condense = condensed.summary
     summary.files.append(condensed.write(run_dir / "signs.parquet"))
     summary.seconds["condense"] = clock() - t0
 

@@ -285,6 +285,8 @@ def render_scores(m: dict, console, where: str = "") -> None:
 def render_years(summary, console) -> None:
     """The closing lines of ``run`` over yearly surveys: each year's run, each pair's changes
     and, with truth, their scores."""
+    from signhunter.condense.stage import summary_note
+
     for year, s in summary.runs.items():
         m = s.metrics
         scores = ""
@@ -298,6 +300,8 @@ def render_years(summary, console) -> None:
             f"-> {s.tracks} tracks -> {s.signs} signs{scores}",
             soft_wrap=True,
         )
+        if s.condense is not None and (note := summary_note(s.condense)):
+            console.print(f"{year} condense: {note.removeprefix('; ')}", soft_wrap=True)
     for pair, c in summary.changes.items():
         render_changes(c, console, str(summary.run_dir / str(pair[1]) / "changes.parquet"))
         if pair in summary.scores:

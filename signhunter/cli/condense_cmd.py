@@ -105,7 +105,7 @@ def condense_command(
     Triangulation and MRF fall back to the weighted average where the geometry cannot decide;
     the fallback column says why.
     """
-    from signhunter.condense.stage import condense
+    from signhunter.condense.stage import condense, summary_note
     from signhunter.tables import read_table, resolve_output
 
     config = CondenseConfig(
@@ -138,19 +138,7 @@ def condense_command(
         )
     where = result.write(dest)
     s = result.summary
-    note = ""
-    if s.fallbacks:
-        note = (
-            f"; {sum(s.fallbacks.values())} fell back to weighted ("
-            + ", ".join(f"{n} {why}" for why, n in s.fallbacks.items())
-            + ")"
-        )
-    if s.dropped:
-        note += f"; {s.dropped} of {s.signs} dropped by the {s.sign_filter} filter"
-    if s.unread_cues:
-        note += "; confidence cues not read, counted as their mean: " + ", ".join(
-            f"{cue} for {n} of {s.signs}" for cue, n in s.unread_cues.items()
-        )
+    note = summary_note(s)
     console.print(
         f"condense: {s.detections} detections in {s.tracks} tracks -> {s.kept} signs "
         f"(method {s.method}{note}) -> {where}",

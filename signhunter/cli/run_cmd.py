@@ -139,6 +139,8 @@ def run_command(
             multi = run_years(years, output, config, progress=update)
         else:
             summary = run_pipeline(paths, output, config, progress=update)
+    from signhunter.condense.stage import summary_note
+
     if years:
         from signhunter.cli.changes_cmd import render_years
 
@@ -150,6 +152,8 @@ def run_command(
         f"{summary.segments} segment(s), {summary.frames} frames -> {summary.detections} "
         f"detections -> {summary.tracks} tracks -> {summary.signs} signs ({secs})"
     )
+    if summary.condense is not None and (note := summary_note(summary.condense)):
+        console.print(f"condense: {note.removeprefix('; ')}", soft_wrap=True)
     if summary.skipped_images:
         console.print(
             f"[yellow]{len(summary.skipped_images)} image(s) skipped[/], first: "

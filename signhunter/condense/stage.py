@@ -195,6 +195,28 @@ def _empty_signs() -> pd.DataFrame:
     return out
 
 
+def summary_note(summary: CondenseSummary) -> str:
+    """What a condense pass set aside, for a closing line: the signs a geometric method handed
+    to the weighted average, the signs the filter dropped, the confidence cues it could not
+    read (each ``"; ..."``; empty when there is nothing to say)."""
+    note = ""
+    if summary.fallbacks:
+        note = (
+            f"; {sum(summary.fallbacks.values())} fell back to weighted ("
+            + ", ".join(f"{n} {why}" for why, n in summary.fallbacks.items())
+            + ")"
+        )
+    if summary.dropped:
+        note += (
+            f"; {summary.dropped} of {summary.signs} dropped by the {summary.sign_filter} filter"
+        )
+    if summary.unread_cues:
+        note += "; confidence cues not read, counted as their mean: " + ", ".join(
+            f"{cue} for {n} of {summary.signs}" for cue, n in summary.unread_cues.items()
+        )
+    return note
+
+
 def fallback_counts(signs: pd.DataFrame) -> dict[str, int]:
     """How many signs fell back, by reason (for summaries)."""
     if "fallback" not in signs.columns or signs.empty:

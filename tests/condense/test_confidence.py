@@ -301,3 +301,9 @@ def test_labelled_signs_and_training(make_track):
     assert asdict(model)["features"] == tuple(FEATURES)
     with pytest.raises(ValueError, match="no labelled signs"):
         train_confidence([])
+
+
+def test_an_infinite_cue_is_an_error_not_a_dropped_sign():
+    model = _model(features=("mean_score",), mean=(0.5,), scale=(0.1,), weights=(0.0,))
+    with pytest.raises(ValueError, match="cue mean_score is infinite"):
+        model.predict(pd.DataFrame({"mean_score": [0.5, math.inf]}))

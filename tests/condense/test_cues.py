@@ -93,3 +93,38 @@ def test_classifier_scores_that_are_missing_are_left_out(make_track):
     assert f.loc[1, "mean_class_score"] == pytest.approx(0.9)  # the mean of those it has
     assert f.loc[1, "mean_sign_score"] == pytest.approx(0.5)
     assert np.isnan(f.loc[2, "mean_class_score"]) and np.isnan(f.loc[2, "mean_sign_score"])
+
+
+def test_the_condense_note_names_what_was_set_aside():
+    from signhunter.condense.stage import CondenseSummary, summary_note
+
+    base = dict(method="weighted", detections=9, tracks=5, signs=5, sign_filter="confidence")
+    assert summary_note(CondenseSummary(**base, dropped=0)) == ""
+    s = CondenseSummary(
+        **base, dropped=2, fallbacks={"parallel": 1}, unread_cues={"mean_sign_score": 5}
+    )
+    assert summary_note(s) == (
+        "; 1 fell back to weighted (1 parallel); 2 of 5 dropped by the confidence filter"
+        "; confidence cues not read, counted as their mean: mean_sign_score for 5 of 5"
+    )
+
+
+def test_engines_sum_the_cues_not_read_over_segments():
+    from signhunter.condense.config import CondenseConfig
+    from signhunter.condense.stage import CondenseSummary
+    from signhunter.engines.segment_work import merge_signs
+    from signhunter.stages import StageResult
+
+    def result(n, unread):
+        s = CondenseSummary("weighted", 3, n, n, 0, "confidence", unread_cues=unread)
+        return StageResult("condense", pd.DataFrame({"sign_id": range(n)}), s, {})
+
+    _, summary = merge_signs(
+        [
+            result(2, {"mean_class_score": 2}),
+            result(3, {"mean_class_score": 1, "aspect_mismatch": 1}),
+        ],
+        CondenseConfig(),
+    )
+    assert summary.unread_cues == {"mean_class_score": 2 + 1, "aspect_mismatch": 1}
+    assert summary.signs == 2 + 3
