@@ -30,10 +30,10 @@ from signhunter.detect.config import DetectConfig
 from signhunter.engines import EngineConfig
 from signhunter.evaluate.config import EvaluateConfig
 from signhunter.report.config import ReportConfig
+from signhunter.track.config import TrackConfig
 
 if TYPE_CHECKING:
     from signhunter.condense.stage import CondenseSummary
-from signhunter.track.config import TrackConfig
 
 # progress(stage, done, total, info): one display for the whole run
 Progress = Callable[[str, int, int, str], None]

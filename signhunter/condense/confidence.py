@@ -107,9 +107,11 @@ class ConfidenceModel:
         if missing:
             raise ValueError(f"features table lacks {', '.join(missing)}")
         x = features[list(self.features)].to_numpy(np.float64)
-        if np.isinf(x).any():
-            bad = [f for f, col in zip(self.features, x.T, strict=True) if np.isinf(col).any()]
-            raise ValueError(f"cue {bad[0]} is infinite for a sign")
+        infinite = np.isinf(x).any(axis=0)
+        if infinite.any():
+            raise ValueError(
+                f"cue {self.features[int(np.argmax(infinite))]} is infinite for a sign"
+            )
         z = standardised(x, np.asarray(self.mean), np.asarray(self.scale))
         return _sigmoid(self.bias + z @ np.asarray(self.weights))
 

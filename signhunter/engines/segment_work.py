@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import io
 import json
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -225,18 +226,9 @@ def merge_signs(results: list, config):
         dropped=sum(r.summary.dropped for r in results),
         sign_filter=config.sign_filter,
         fallbacks=fallback_counts(signs),
-        unread_cues=_summed(r.summary.unread_cues for r in results),
+        unread_cues=dict(sum((Counter(r.summary.unread_cues) for r in results), Counter())),
     )
     return signs, summary
-
-
-def _summed(counts) -> dict[str, int]:
-    """Per key, the sum of the counts of several dicts (in the order keys first appear)."""
-    out: dict[str, int] = {}
-    for c in counts:
-        for k, v in c.items():
-            out[k] = out.get(k, 0) + int(v)
-    return out
 
 
 def model_dir_arg(model_dir) -> str | None:
