@@ -53,6 +53,8 @@ def track_metadata(upstream: dict | None, config) -> dict:
             "assemblies": config.assemblies,
             "stitch_radius_m": config.stitch_radius_m,
             "stitch_gap": config.stitch_gap,
+            "motion_weight": config.motion_weight,
+            "motion_support": config.motion_support,
             "model": config.model_dir,
         },
     )

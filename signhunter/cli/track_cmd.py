@@ -51,6 +51,17 @@ def register(app: typer.Typer) -> None:
         stitch_gap: int = typer.Option(
             _D.stitch_gap, "--stitch-gap", help="Most frames between two pieces that are joined."
         ),
+        motion_weight: float = typer.Option(
+            _D.motion_weight,
+            "--motion-weight",
+            help="How much a box moved by the image's own motion and landing on a box lowers "
+            "that pair's cost (0: off).",
+        ),
+        motion_support: int = typer.Option(
+            _D.motion_support,
+            "--motion-support",
+            help="Fewest boxes that must agree on the image's motion before it is used.",
+        ),
     ):
         """Join detections of the same sign across frames (similarity network + Hungarian)."""
         from signhunter.tables import read_table, resolve_output
@@ -65,6 +76,8 @@ def register(app: typer.Typer) -> None:
             assemblies=assemblies,
             stitch_radius_m=stitch_radius,
             stitch_gap=stitch_gap,
+            motion_weight=motion_weight,
+            motion_support=motion_support,
             model_dir=None if model is None else str(model),
         )
         df = read_table(detections, "detections")

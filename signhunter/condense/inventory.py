@@ -289,6 +289,13 @@ def add_inventory(
         if params.facing_model == "path":
             facing = (heading + 180.0) % 360.0
             out["facing_deg"] = np.where(known, facing, out["facing_deg"].to_numpy(np.float64))
+    # every declared dtype, object too, nulls as None: pandas infers a string dtype (nulls
+    # NaN) for a column of labels and object (nulls None) for one of nulls only, so a table's
+    # dtypes, and two tables' equality, would hang on their content
+    for name, dtype in INVENTORY_COLUMNS.items():
+        if dtype == "object":
+            col = out[name].astype(object)
+            out[name] = col.where(col.notna(), None)
     return out.astype({k: v for k, v in INVENTORY_COLUMNS.items() if v != "object"})
 
 

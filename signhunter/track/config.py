@@ -28,6 +28,11 @@ class TrackConfig:
     ``stitch_radius_m``, ``stitch_gap``: a track's pieces within this distance and at most this
     many frames apart are joined after the segment is tracked (:mod:`signhunter.track.stitch`;
     0 m turns it off).
+    ``motion_weight``, ``motion_support``: a pair's cost is lowered by ``motion_weight`` times
+    the IoU of the tail's box, moved by the image's own motion since its frame, with the
+    detection, where at least ``motion_support`` boxes agree on that motion
+    (:mod:`signhunter.track.motion`; beyond the paper; 0 turns it off). Chosen on data/val,
+    val2, val3 and val4 (docs/results.md, "The image's own motion").
     """
 
     method: str = "learned"
@@ -38,6 +43,8 @@ class TrackConfig:
     assemblies: bool = True
     stitch_radius_m: float = 8.0
     stitch_gap: int = 10
+    motion_weight: float = 1.0
+    motion_support: int = 3
     geometric_scale_m: float = 25.0  # geometric baseline: distance that costs 1 on its own
     image_width: int = 1920  # box normalisation when the table has no width/height columns
     image_height: int = 1080
@@ -54,6 +61,13 @@ class TrackConfig:
             raise ConfigError(f"stitch_radius_m must be >= 0, got {self.stitch_radius_m}")
         if self.stitch_gap < 0:
             raise ConfigError(f"stitch_gap must be >= 0, got {self.stitch_gap}")
+        if not self.motion_weight >= 0:
+            raise ConfigError(f"motion_weight must be >= 0, got {self.motion_weight}")
+        if self.motion_support < 2:
+            raise ConfigError(
+                f"motion_support must be >= 2 (one box agrees with any translation), "
+                f"got {self.motion_support}"
+            )
         if self.geometric_scale_m <= 0:
             raise ConfigError(f"geometric_scale_m must be > 0, got {self.geometric_scale_m}")
 

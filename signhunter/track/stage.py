@@ -41,6 +41,7 @@ from signhunter.track.assembly import LayoutMemory, frame_assemblies, repair
 from signhunter.track.config import TrackConfig
 from signhunter.track.features import det_arrays
 from signhunter.track.images import image_loader, with_image_sizes
+from signhunter.track.motion import with_motion
 from signhunter.track.stitch import stitch_pieces
 from signhunter.track.trackers import SegmentContext, Tracker, get_tracker
 
@@ -233,6 +234,15 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
         rows, cols = np.zeros(0, np.int64), np.zeros(0, np.int64)
         if live_tail:
             cost = np.asarray(tracker.cost(np.asarray(live_tail), cur, ctx), np.float64)
+            cost = with_motion(
+                cost,
+                dets.box[live_tail],
+                np.asarray(live_frame),
+                dets.box[cur],
+                lambda lf: dets.box[frame_rows[int(np.searchsorted(uniq, lf))]],
+                config.motion_weight,
+                config.motion_support,
+            )
             missed = f - np.asarray(live_frame) - 1
             cost = cost + config.gap_penalty * missed[:, None]
             rows, cols = assign(cost, config.cutoff)

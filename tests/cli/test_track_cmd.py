@@ -46,7 +46,10 @@ def test_track_assembly_and_stitch_options_reach_the_stage(scene):
     meta = df.attrs["signhunter"]
     write_table(df[~((df["frame"] == 1) & (df["label"] == "R1-1"))], gap, "detections", meta)
     base = ["track", str(gap), "--method", "geometric", "--max-gap", "0"]
-    r = run([*base, "-o", str(tmp / "a.parquet"), "--no-assemblies", "--stitch-radius", "0"])
+    motion = ["--motion-weight", "0.5", "--motion-support", "4"]
+    r = run(
+        [*base, "-o", str(tmp / "a.parquet"), "--no-assemblies", "--stitch-radius", "0", *motion]
+    )
     assert r.exit_code == 0, r.output
     t = read_table(tmp / "a.parquet", "tracks")
     assert t["track_id"].nunique() == 3 and "0 pieces joined" in r.output
@@ -57,6 +60,8 @@ def test_track_assembly_and_stitch_options_reach_the_stage(scene):
         "assemblies": False,
         "stitch_radius_m": 0.0,
         "stitch_gap": 10,
+        "motion_weight": 0.5,
+        "motion_support": 4,
         "model": None,
     }
     r = run([*base, "-o", str(tmp / "b.parquet")])  # default: stitched back into one
@@ -65,6 +70,8 @@ def test_track_assembly_and_stitch_options_reach_the_stage(scene):
     assert "1 piece joined" in r.output
     r = run([*base, "-o", str(tmp / "c.parquet"), "--stitch-gap", "-1"])
     assert r.exit_code != 0 and "stitch_gap must be >= 0" in r.output
+    r = run([*base, "-o", str(tmp / "d.parquet"), "--motion-support", "1"])
+    assert r.exit_code != 0 and "motion_support must be >= 2" in r.output
 
 
 def test_track_learned_from_stdin_with_a_missing_image(scene, tmp_path):
