@@ -2,7 +2,7 @@
 
     .venv/bin/python -m benchmarks.track_true_detections DETECTIONS.parquet SURVEY_DIR
         [--method learned --method geometric ...] [--max-gap 2] [--no-assemblies]
-        [--stitch-radius 0] [--out report.json]
+        [--stitch-radius 0] [--motion-weight 0] [--motion-support 3] [--out report.json]
 
 The detections table (e.g. ``signhunter detect SURVEY_DIR -o d.parquet``) is cut to the rows that
 match an annotation of their frame (IoU >= 0.5, one-to-one, :func:`truth_sign_ids`), and the
@@ -51,6 +51,10 @@ def main(argv=None):
     p.add_argument("--max-gap", type=int, default=None, help="default: the tracker's default")
     p.add_argument("--no-assemblies", action="store_true", help="the pairing alone, no layout")
     p.add_argument("--stitch-radius", type=float, default=None, help="0: no stitching")
+    p.add_argument(
+        "--motion-weight", type=float, default=None, help="0: the image's motion not used"
+    )
+    p.add_argument("--motion-support", type=int, default=None, help="default: the tracker's")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", type=Path)
     a = p.parse_args(argv)
@@ -72,7 +76,12 @@ def main(argv=None):
         return read_image(Path(survey.roots[segment]) / image)
 
     report = {
-        "config": {"assemblies": not a.no_assemblies, "stitch_radius": a.stitch_radius},
+        "config": {
+            "assemblies": not a.no_assemblies,
+            "stitch_radius": a.stitch_radius,
+            "motion_weight": a.motion_weight,
+            "motion_support": a.motion_support,
+        },
         "detections": str(a.detections),
         "survey": str(a.survey),
         "true_detections": int(len(dets)),
@@ -85,6 +94,10 @@ def main(argv=None):
             cfg = replace(cfg, max_gap=a.max_gap)
         if a.stitch_radius is not None:
             cfg = replace(cfg, stitch_radius_m=a.stitch_radius)
+        if a.motion_weight is not None:
+            cfg = replace(cfg, motion_weight=a.motion_weight)
+        if a.motion_support is not None:
+            cfg = replace(cfg, motion_support=a.motion_support)
         start = time.perf_counter()
         out = track(dets, cfg, load).table
         seconds = time.perf_counter() - start

@@ -30,6 +30,7 @@ from collections.abc import Callable
 import numpy as np
 
 MATCH_IOU = 0.5  # an earlier box moved by the translation "lands" on a current box at this IoU
+CHUNK = 1 << 18  # most (candidate, earlier box, current box) overlaps held at once
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -73,19 +74,25 @@ def frame_shift(before: np.ndarray, after: np.ndarray) -> tuple[tuple[float, flo
         return (0.0, 0.0), 0
     ca, cb = _centres(a), _centres(b)
     cand = (cb[None, :, :] - ca[:, None, :]).reshape(-1, 2)  # (n * m, 2) translations
-    moved = a[None, :, :] + np.concatenate([cand, cand], axis=1)[:, None, :]  # (H, n, 4)
-    iou = _iou(moved, b)  # (H, n, m)
-    land = iou >= MATCH_IOU
-    support = np.minimum(land.any(axis=2).sum(axis=1), land.any(axis=1).sum(axis=1))
-    best_iou = iou.max(axis=2)  # (H, n)
-    lands = best_iou >= MATCH_IOU
-    overlap = np.where(lands, best_iou, 0.0).sum(axis=1)
-    h = int(np.lexsort((np.arange(len(cand)), -overlap, -support))[0])
-    if support[h] == 0:
+    # candidates a chunk at a time, so a crowded frame's (H, n, m) overlaps stay small
+    step = max(1, CHUNK // (len(a) * len(b)))
+    best_key, best = None, None
+    for start in range(0, len(cand), step):
+        part = cand[start : start + step]
+        iou = _iou(a[None, :, :] + np.concatenate([part, part], axis=1)[:, None, :], b)
+        land = iou >= MATCH_IOU
+        support = np.minimum(land.any(axis=2).sum(axis=1), land.any(axis=1).sum(axis=1))
+        best_iou = iou.max(axis=2)  # (h, n)
+        overlap = np.where(best_iou >= MATCH_IOU, best_iou, 0.0).sum(axis=1)
+        h = int(np.lexsort((-overlap, -support))[0])  # stable: the earliest among equals
+        key = (-int(support[h]), -float(overlap[h]))
+        if best_key is None or key < best_key:
+            best_key, best = key, iou[h]
+    if best_key[0] == 0:
         return (0.0, 0.0), 0
-    rows = np.flatnonzero(lands[h])
-    shift = (cb[iou[h, rows].argmax(axis=1)] - ca[rows]).mean(axis=0)
-    return (float(shift[0]), float(shift[1])), int(support[h])
+    rows = np.flatnonzero(best.max(axis=1) >= MATCH_IOU)
+    shift = (cb[best[rows].argmax(axis=1)] - ca[rows]).mean(axis=0)
+    return (float(shift[0]), float(shift[1])), -best_key[0]
 
 
 def compensated_overlap(

@@ -114,3 +114,17 @@ def test_stage_follows_the_jolt():
 def test_config_rejects(field, value):
     with pytest.raises(ConfigError, match=field):
         TrackConfig(**{field: value})
+
+
+def test_candidates_taken_a_chunk_at_a_time_give_the_same_translation(monkeypatch):
+    import signhunter.track.motion as motion
+
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(0, 400, (12, 2))
+    before = np.concatenate([xy, xy + rng.uniform(10, 30, (12, 1))], axis=1)
+    after = moved(before[rng.permutation(12)[:9]], 7, -12)
+    whole = frame_shift(before, after)
+    assert whole[1] == 9 and np.allclose(whole[0], (7, -12))
+    for chunk in (1, 5, 144):  # one (candidate, box, box) triple at a time, a few, exactly one
+        monkeypatch.setattr(motion, "CHUNK", chunk)
+        assert frame_shift(before, after) == whole
