@@ -31,8 +31,9 @@ class TrackConfig:
     ``motion_weight``, ``motion_support``: a pair's cost is lowered by ``motion_weight`` times
     the IoU of the tail's box, moved by the image's own motion since its frame, with the
     detection, where at least ``motion_support`` boxes agree on that motion
-    (:mod:`signhunter.track.motion`; beyond the paper; 0 turns it off). Chosen on data/val,
-    val2, val3 and val4 (docs/results.md, "The image's own motion").
+    (:mod:`signhunter.track.motion`; beyond the paper; a weight of 0 turns it off). Chosen
+    on data/val, val2, val3 and val4 (docs/results.md, "The image's own motion in the
+    tracker").
     """
 
     method: str = "learned"

@@ -60,13 +60,14 @@ def frame_shift(before: np.ndarray, after: np.ndarray) -> tuple[tuple[float, flo
     ``after`` (m, 4) that the most boxes agree on, and how many boxes it carries.
 
     Each pair's centre displacement is a candidate; a candidate's support is the number of
-    boxes it takes onto a box of ``after`` with IoU >= ``MATCH_IOU``, counted one to one (the
-    fewer of the earlier boxes that land and the current boxes landed on). The candidate of
-    most support wins; among equals, the one whose landings overlap most (sum of each landing
-    box's best IoU), then the earliest. The translation returned is the mean displacement of
-    the winner's landings (each earlier box to the current box it overlaps most). The
-    tracker's cost plays no part: where alike boxes confuse it, it must not pick the
-    translation. No boxes: ``((0, 0), 0)``.
+    boxes it takes onto a box of ``after`` with IoU >= ``MATCH_IOU``: the fewer of the earlier
+    boxes that land and the current boxes landed on (a bound on a one-to-one count that is
+    exact unless boxes of one frame overlap each other by that much). The candidate of most
+    support wins; among equals, the one whose landings overlap most (sum of each landing box's
+    best IoU), then the smallest (a jolt is small), then the earliest. The translation
+    returned is the mean displacement of the winner's landings (each earlier box to the
+    current box it overlaps most). The tracker's cost plays no part: where alike boxes
+    confuse it, it must not pick the translation. No boxes: ``((0, 0), 0)``.
     """
     a = np.asarray(before, np.float64).reshape(-1, 4)
     b = np.asarray(after, np.float64).reshape(-1, 4)
@@ -84,8 +85,9 @@ def frame_shift(before: np.ndarray, after: np.ndarray) -> tuple[tuple[float, flo
         support = np.minimum(land.any(axis=2).sum(axis=1), land.any(axis=1).sum(axis=1))
         best_iou = iou.max(axis=2)  # (h, n)
         overlap = np.where(best_iou >= MATCH_IOU, best_iou, 0.0).sum(axis=1)
-        h = int(np.lexsort((-overlap, -support))[0])  # stable: the earliest among equals
-        key = (-int(support[h]), -float(overlap[h]))
+        size = np.hypot(part[:, 0], part[:, 1])
+        h = int(np.lexsort((size, -overlap, -support))[0])  # stable: the earliest among equals
+        key = (-int(support[h]), -float(overlap[h]), float(size[h]))
         if best_key is None or key < best_key:
             best_key, best = key, iou[h]
     if best_key[0] == 0:
@@ -119,9 +121,12 @@ def with_motion(
     min_support: int,
 ) -> np.ndarray:
     """``cost`` (tails x current detections ``boxes``) lowered by ``weight`` times each pair's
-    compensated overlap, never under 0: where two alike plates confuse the tracker's own cost
-    (on data/val2 the wrong plate at 0.01, the right one at 0.97, after one plate was missed
-    and the image jolted), the plate whose moved box lands on a box wins that box.
+    compensated overlap, never under 0. (The floor can tie a landing pair with a wrong pair of
+    low cost that its moved box grazes; without it data/val lost a switch, IDF1 0.881 ->
+    0.879, so it stays.) Where two alike plates confuse the tracker's own cost (on data/val2
+    the wrong plate at 0.01, the right one at 0.97, after one plate was missed and the image
+    jolted), the pairing of least total cost is then the one whose moved boxes land on their boxes
+    (0.07 + 0.07 against 0.01 + 0.97); a lone tail confidently wrong is not overturned.
 
     Tails seen in different frames moved differently, so each tail frame's translation onto
     the current frame is found from all of that frame's boxes (``frame_boxes(frame)``): the

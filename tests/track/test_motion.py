@@ -35,10 +35,31 @@ def test_a_translation_by_one_plate_loses_to_the_one_the_other_sign_confirms():
     # two (2, the sign lands nowhere)
     after = moved(COLUMN[[1, 2, 3]], 0, 25)
     assert frame_shift(COLUMN, after) == ((0.0, 25.0), 3)
-    # the column alone is ambiguous (2 either way); the better overlap wins the tie: here
-    # the translation of 25 (both plates exactly) against 55 px (both exactly too), so the
-    # earliest candidate: the top plate onto the first box, 55 px
-    assert frame_shift(COLUMN[:3], after[:2]) == ((0.0, 55.0), 2)
+    # the column alone is ambiguous: 25 px lands the lower two plates, 55 px the upper two,
+    # both exactly (support 2, overlap 2.0 either way), so the smaller move wins
+    assert frame_shift(COLUMN[:3], after[:2]) == ((0.0, 25.0), 2)
+
+
+def test_among_equal_support_the_closer_landings_win():
+    # two 20 px plates, 10 px apart; after, near them two boxes 3 px off one plate's place
+    # or the other's, and 100 px down two boxes exactly where both plates moved by 100 go.
+    # Moving by 0 or 3 lands both plates, one exactly and one by 17 * 20 / (800 - 340) =
+    # 0.739 (overlap 1.739); moving by 100 lands both exactly (overlap 2): it wins, larger
+    # as it is
+    before = np.array([[0, 0, 20, 20], [0, 30, 20, 50]], np.float64)
+    after = np.concatenate([moved(before[:1], 0, 3), before[1:], moved(before, 0, 100)])
+    assert frame_shift(before, after) == ((0.0, 100.0), 2)
+    # without the far boxes: 0 and 3 px tie on support and overlap; the smaller wins, its
+    # shift the mean of its landings' moves (0 and 3)
+    assert frame_shift(before, after[:2]) == ((0.0, 1.5), 2)
+
+
+def test_the_shift_is_the_mean_of_the_landings():
+    # every box moved by (5, -20) give or take a pixel: the mean of the landings' moves
+    jitter = np.array([[1, 0], [-1, 1], [0, -1], [0, 0]], np.float64)
+    after = COLUMN + np.concatenate([jitter + (5, -20), jitter + (5, -20)], axis=1)
+    (dx, dy), support = frame_shift(COLUMN, after)
+    assert support == 4 and np.isclose(dx, 5.0) and np.isclose(dy, -20.0)
 
 
 def test_support_is_counted_one_to_one():
@@ -125,6 +146,12 @@ def test_candidates_taken_a_chunk_at_a_time_give_the_same_translation(monkeypatc
     after = moved(before[rng.permutation(12)[:9]], 7, -12)
     whole = frame_shift(before, after)
     assert whole[1] == 9 and np.allclose(whole[0], (7, -12))
-    for chunk in (1, 5, 144):  # one (candidate, box, box) triple at a time, a few, exactly one
-        monkeypatch.setattr(motion, "CHUNK", chunk)
+    # 12 x 9 = 108 overlaps a candidate: one candidate a chunk, two, five, and all but one
+    for step in (1, 2, 5, 107):
+        monkeypatch.setattr(motion, "CHUNK", step * 108)
         assert frame_shift(before, after) == whole
+    # the column's tie (25 px against 55 px, the larger candidate first) across chunks
+    col_after = moved(COLUMN[[1, 2, 3]], 0, 25)[:2]
+    for chunk in (1, 3 * 2 * 1):  # a candidate a chunk; exactly one chunk for all six
+        monkeypatch.setattr(motion, "CHUNK", chunk)
+        assert frame_shift(COLUMN[:3], col_after) == ((0.0, 25.0), 2)
