@@ -11,10 +11,12 @@ detections, the network having been trained on pairs up to ``max_gap + 1`` frame
 never joined: they split. Unpaired detections start new tracks. With ``max_gap = 0`` this is
 exactly the paper's consecutive-frame tracker.
 
-Beyond the paper, two steps resolve what a pairwise cost cannot (docs/tracker.md): after each
-frame's pairing the members of one assembly are re-dealt so that the plates of a post keep the
-order they stood in (:mod:`signhunter.track.assembly`), and after a segment's frames its pieces
-of one sign are stitched (:mod:`signhunter.track.stitch`).
+Beyond the paper, three steps resolve what a pairwise cost cannot (docs/tracker.md): before
+each frame's pairing a pair's cost is lowered where the tail's box, moved by the image's own
+motion since its frame, lands on the detection (:mod:`signhunter.track.motion`); after the
+pairing the members of one assembly are re-dealt so that the plates of a post keep the order
+they stood in (:mod:`signhunter.track.assembly`); and after a segment's frames its pieces of
+one sign are stitched (:mod:`signhunter.track.stitch`).
 
 ``load_image(segment, image) -> array`` is the only I/O, passed in; an image that cannot be
 read (InputError) is a counted skip: the learned tracker then sees zero crops for that frame's
