@@ -62,7 +62,7 @@ def test_the_shift_is_the_mean_of_the_landings():
     assert support == 4 and np.isclose(dx, 5.0) and np.isclose(dy, -20.0)
 
 
-def test_support_is_counted_one_to_one():
+def test_one_current_box_is_landed_on_once():
     # two earlier boxes on top of each other land on one current box: one box carried
     before = np.array([[0, 0, 20, 20], [0, 0, 20, 20]], np.float64)
     assert frame_shift(before, moved(before[:1], 3, 4)) == ((3.0, 4.0), 1)
