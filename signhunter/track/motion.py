@@ -16,9 +16,10 @@ other frame with IoU >= ``MATCH_IOU``: a RANSAC over translations, exhaustive as
 few), and :func:`compensated_overlap` the IoU of each earlier box moved by that translation
 with each current box. The ``track`` stage lowers a pair's cost by ``motion_weight`` times that
 overlap (``TrackConfig.motion_weight``), so that of two alike plates the one where the
-compensated box lands wins. While the car drives on, near boxes grow and drift apart, no one
-translation carries many of them, and a frame whose best translation carries fewer than
-``TrackConfig.motion_support`` boxes is left as it was.
+compensated box lands is favoured (a lone tail the tracker's cost is confidently wrong about
+is not overturned; :func:`with_motion`). While the car drives on, near boxes grow and drift
+apart, no one translation carries many of them, and a frame whose best translation carries
+fewer than ``TrackConfig.motion_support`` boxes is left as it was.
 
 Boxes only, no pixels: it holds for every tracker, and two frames of boxes are all it reads.
 """
@@ -29,21 +30,16 @@ from collections.abc import Callable
 
 import numpy as np
 
+from signhunter.boxes import box_iou
+
 MATCH_IOU = 0.5  # an earlier box moved by the translation "lands" on a current box at this IoU
 CHUNK = 1 << 18  # most (candidate, earlier box, current box) overlaps held at once
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """IoU of boxes ``a`` (..., n, 4) with ``b`` (m, 4): (..., n, m); empty unions give 0."""
-    ax1, ay1, ax2, ay2 = (a[..., k, None] for k in range(4))
-    bx1, by1, bx2, by2 = (b[:, k] for k in range(4))
-    iw = np.clip(np.minimum(ax2, bx2) - np.maximum(ax1, bx1), 0, None)
-    ih = np.clip(np.minimum(ay2, by2) - np.maximum(ay1, by1), 0, None)
-    inter = iw * ih
-    area_a = np.clip(ax2 - ax1, 0, None) * np.clip(ay2 - ay1, 0, None)
-    area_b = np.clip(bx2 - bx1, 0, None) * np.clip(by2 - by1, 0, None)
-    union = area_a + area_b - inter
-    return np.divide(inter, union, out=np.zeros_like(inter), where=union > 0)
+    """IoU of boxes ``a`` (..., n, 4) with ``b`` (m, 4): (..., n, m), through the project's
+    one IoU (:func:`signhunter.boxes.box_iou`) on the boxes of ``a`` laid end to end."""
+    return box_iou(a.reshape(-1, 4), b).reshape(*a.shape[:-1], len(b))
 
 
 def _centres(box: np.ndarray) -> np.ndarray:
