@@ -3,19 +3,25 @@
     .venv/bin/python -m benchmarks.inventory_calibration TRACKS TRUTH [TRACKS TRUTH ...] [--write]
 
 Each ``TRACKS TRUTH`` pair is a tracks table (``signhunter track``) of a synthetic world that no
-model was trained on and no other default was chosen on (data/val, data/val2), and that world's
-folder (its annotations and ``truth/signs.parquet``). The tracks are condensed once with the
-defaults; then each inventory constant is varied alone over a small grid and the signs of all
-worlds are scored end to end (15 m, :mod:`signhunter.evaluate.inventory`), the figures pooled
-over the worlds' true positives:
+model was trained on and no other default was chosen on (data/val-val4), and that world's
+folder (its annotations, ``truth/signs.parquet`` and ``truth/poses.parquet``). The tracks are
+condensed once with the defaults but no posts (each sign keeps its own position); then each
+inventory constant is varied over a small grid, the posts grouped and their positions shared
+anew, and the signs of all worlds scored end to end (15 m, :mod:`signhunter.evaluate.inventory`),
+the figures pooled over the worlds' true positives:
 
 - ``label_near_px`` (the label vote's nearness scale; 0: no nearness), by TP label accuracy;
 - ``facing_model``, by the median facing error;
-- ``post_radius_m`` and ``post_min_overlap``, then ``post_range_gap``, by the post grouping
-  accuracy;
-- ``gps_sigma_m`` (the covariance's floor), by how close the 50 % coverage comes to 0.5 once
-  ``ellipse_scale`` is set so that exactly 90 % of the TPs fall in their 90 % ellipse (the 0.9
-  quantile of their unscaled d^2 over -2 ln 0.1).
+- ``post_radius_m``, ``post_min_overlap`` and ``post_max_against`` together, then
+  ``post_range_gap``, by the post grouping accuracy;
+- ``gps_sigma_m`` and ``ellipse_scale`` (the covariance is ``k (own + g^2 I)``): the GPS share
+  ``k g^2`` is held at the camera's own GPS error on the worlds (the mean square, per axis, of
+  the true-minus-recorded camera offset averaged over the frames that boxed each truth sign,
+  ``benchmarks.position_error``); ``k`` is the one that puts a target share of the pooled TPs
+  in their 90 % ellipse, the target (0.88-0.95) the one that puts the most worlds inside the
+  issue's band of 0.85-0.95 (ties: the target nearest 0.9). A world's GPS bias is shared by
+  all of its signs, so one world's coverage strays far from the pooled one, most often below
+  it: the band is met world by world, not in the pool.
 
 Prints every figure (pooled, and per world for the chosen constants); ``--write`` stores the
 chosen constants, with the figures and this command as provenance, in the shipped file.
@@ -30,7 +36,9 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
+from benchmarks.position_error import sign_gps_offsets
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.inventory import (
     FACING_MODELS,
@@ -51,7 +59,10 @@ NEAR_PX = (0.0, 10.0, 20.0, 30.0, 50.0, 80.0, 150.0)
 POST_RADII = (1.5, 3.0, 5.0, 8.0, 10.0, 12.0)
 POST_OVERLAPS = (0.3, 0.5, 0.7)
 POST_RANGE_GAPS = (0.0, 0.25, 0.35, 0.5, 0.75)
-GPS_SIGMAS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+POST_AGAINST = (1.0, 0.67, 0.5, 0.34, 0.0)
+GPS_SIGMAS = tuple(np.arange(2.0, 8.01, 0.25).round(2).tolist())
+ELLIPSE_TARGETS = (0.88, 0.89, 0.9, 0.91, 0.92, 0.93, 0.94, 0.95)
+ELLIPSE_BAND = (0.85, 0.95)  # issue 13: a world's 90 % ellipse coverage
 
 
 class World:
@@ -66,10 +77,17 @@ class World:
         inv_file = truth_inventory_file(truth)
         self.truth_inv = read_truth_inventory(inv_file) if inv_file else None
         self.config = config
-        kept = condense(tracks, config, inventory=params).table
+        # no posts: each sign keeps its own position, for score() to group and share anew
+        alone = replace(params, post_radius_m=0.0)
+        kept = condense(tracks, config, inventory=alone).table
         self.stitched, _ = stitch_tracks(tracks, config)
         self.base = kept.drop(columns=[c for c in INVENTORY_COLUMNS if c in kept.columns])
         self.kept = kept
+        folder = Path(truth) / "truth"  # the camera's true poses: its GPS error per sign
+        self.gps = sign_gps_offsets(
+            pd.read_parquet(folder / "annotations.parquet"),
+            pd.read_parquet(folder / "poses.parquet"),
+        )
 
     def evaluate(self, signs):
         return evaluate(
@@ -148,31 +166,26 @@ def main(argv: list[str] | None = None) -> int:
     posts = {}
     for r in POST_RADII:
         for o in POST_OVERLAPS:
-            s = score(replace(chosen, post_radius_m=r, post_min_overlap=o))
-            posts[(r, o)] = s["post_grouping_accuracy"]
-            print(
-                f"post_radius_m {r:4.1f} overlap {o:.1f}: grouping "
-                f"{_f(s['post_grouping_accuracy'])}"
-                f" (pairs recall {_f(s['post_pair_recall'])}, precision "
-                f"{_f(s['post_pair_precision'])})"
-            )
-    best = max(posts, key=lambda k: (posts[k], -k[0], k[1]))
-    chosen = replace(chosen, post_radius_m=best[0], post_min_overlap=best[1])
+            for a in POST_AGAINST:
+                s = score(replace(chosen, post_radius_m=r, post_min_overlap=o, post_max_against=a))
+                posts[(r, o, a)] = s["post_grouping_accuracy"]
+                print(
+                    f"post_radius_m {r:4.1f} overlap {o:.1f} against {a:.2f}: grouping "
+                    f"{_f(s['post_grouping_accuracy'])}"
+                    f" (pairs recall {_f(s['post_pair_recall'])}, precision "
+                    f"{_f(s['post_pair_precision'])})"
+                )
+    best = max(posts, key=lambda k: (posts[k], -k[0], k[1], k[2]))
+    chosen = replace(
+        chosen, post_radius_m=best[0], post_min_overlap=best[1], post_max_against=best[2]
+    )
     gaps = {}
     for gap in POST_RANGE_GAPS:
         gaps[gap] = score(replace(chosen, post_range_gap=gap))["post_grouping_accuracy"]
         print(f"post_range_gap {gap:.2f}: grouping {_f(gaps[gap])}")
     chosen = replace(chosen, post_range_gap=max(POST_RANGE_GAPS, key=lambda g: (gaps[g], -g)))
     figures["post_grouping_accuracy"] = gaps[chosen.post_range_gap]
-    ell = {}
-    for g in GPS_SIGMAS:
-        d2 = score(replace(chosen, gps_sigma_m=g))["d2"]
-        k = float(np.quantile(d2, 0.9) / CHI2_2[90])
-        cov50 = float((d2 / k <= CHI2_2[50]).mean())
-        ell[g] = (k, cov50)
-        print(f"gps_sigma_m {g:.1f}: ellipse_scale {k:.4f}, then 50 % coverage {cov50:.4f}")
-    g = min(GPS_SIGMAS, key=lambda g: (abs(ell[g][1] - 0.5), g))
-    chosen = replace(chosen, gps_sigma_m=g, ellipse_scale=round(ell[g][0], 4))
+    chosen = replace(chosen, **_ellipse(worlds, chosen, score, figures))
     final = score(chosen)
     keys = ("ellipse_coverage_50", "ellipse_coverage_90", "side_accuracy", "label_accuracy")
     figures.update({k: final[k] for k in keys})
@@ -198,6 +211,55 @@ def main(argv: list[str] | None = None) -> int:
         write_header(path, "inventory", {"params": asdict(chosen)}, provenance)
         print(f"wrote {path}")
     return 0
+
+
+def gps_share(offsets: pd.DataFrame) -> float:
+    """The camera's GPS error per axis (m^2): the mean of ``(gps_e^2 + gps_n^2) / 2``."""
+    return float(((offsets["gps_e"] ** 2 + offsets["gps_n"] ** 2) / 2).mean())
+
+
+def choose_ellipse(
+    d2: dict[float, list[np.ndarray]],
+    share: float,
+    targets=ELLIPSE_TARGETS,
+    band=ELLIPSE_BAND,
+) -> tuple[dict, list[dict]]:
+    """``(chosen, rows)``: per target share of the pooled TPs inside the 90 % ellipse, the
+    ``g`` (a key of ``d2``: each world's unscaled d^2 at that GPS sigma) whose ``k g^2`` comes
+    nearest ``share``, its scale ``k``, the worlds' coverage and how many lie inside ``band``;
+    ``chosen`` the row with the most inside, ties to the target nearest 0.9, then the lower."""
+    rows = []
+    for target in targets:
+        scales = {g: float(np.quantile(np.concatenate(d2[g]), target) / CHI2_2[90]) for g in d2}
+        g = min(scales, key=lambda g: (abs(scales[g] * g * g - share), g))
+        k = scales[g]
+        cover = [float((x / k <= CHI2_2[90]).mean()) for x in d2[g]]
+        inside = sum(band[0] <= c <= band[1] for c in cover)
+        rows.append({"target": target, "g": g, "k": k, "coverage": cover, "inside": inside})
+    chosen = max(rows, key=lambda r: (r["inside"], -abs(r["target"] - 0.9), -r["target"]))
+    return chosen, rows
+
+
+def _ellipse(worlds, chosen: InventoryParams, score, figures: dict) -> dict:
+    """``gps_sigma_m`` and ``ellipse_scale`` (module docstring, :func:`choose_ellipse`)."""
+    offsets = pd.concat([w.gps for w in worlds])
+    share = gps_share(offsets)
+    print(f"camera GPS error of the boxed signs: {share:.3f} m^2 per axis ({len(offsets)} signs)")
+    d2 = {}
+    for g in GPS_SIGMAS:
+        per = [pooled([w.score(replace(chosen, gps_sigma_m=g, ellipse_scale=1.0))]) for w in worlds]
+        d2[g] = [r["d2"] for r in per]
+    best, rows = choose_ellipse(d2, share)
+    for r in rows:
+        print(
+            f"target {r['target']:.2f}: gps_sigma_m {r['g']:.2f}, ellipse_scale {r['k']:.4f} "
+            f"(GPS share {r['k'] * r['g'] ** 2:.2f} m^2), 90 % coverage per world "
+            + " ".join(f"{c:.3f}" for c in r["coverage"])
+            + f": {r['inside']} inside {ELLIPSE_BAND}"
+        )
+    figures["gps_share_m2"] = share
+    figures["ellipse_target"] = best["target"]
+    return {"gps_sigma_m": best["g"], "ellipse_scale": round(best["k"], 4)}
 
 
 def _method_labels(stitched, signs, config):

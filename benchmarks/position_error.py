@@ -72,13 +72,19 @@ def split_errors(signs: pd.DataFrame, matches: pd.DataFrame, poses: pd.DataFrame
     return pd.DataFrame(rows)
 
 
-def world_floor(annotations: pd.DataFrame, poses: pd.DataFrame) -> dict:
-    """The world's own floor, whatever the pipeline: per boxed truth sign, the camera's GPS
-    offset averaged over the frames that boxed it; the mean of its size over the signs."""
+def sign_gps_offsets(annotations: pd.DataFrame, poses: pd.DataFrame) -> pd.DataFrame:
+    """Per boxed truth sign (segment, year, sign_id), the camera's GPS offset (``gps_e``,
+    ``gps_n``, metres) averaged over the frames that boxed it: no pipeline involved."""
     offsets = gps_offsets(poses)
     boxed = annotations[["segment", "year", "frame", "sign_id"]].drop_duplicates()
     joined = boxed.merge(offsets, on=["segment", "year", "frame"], how="inner")
-    per_sign = joined.groupby(["segment", "year", "sign_id"])[["gps_e", "gps_n"]].mean()
+    return joined.groupby(["segment", "year", "sign_id"])[["gps_e", "gps_n"]].mean()
+
+
+def world_floor(annotations: pd.DataFrame, poses: pd.DataFrame) -> dict:
+    """The world's own floor, whatever the pipeline: per boxed truth sign, the camera's GPS
+    offset averaged over the frames that boxed it; the mean of its size over the signs."""
+    per_sign = sign_gps_offsets(annotations, poses)
     size = np.hypot(per_sign["gps_e"], per_sign["gps_n"])
     return {"boxed_signs": int(len(per_sign)), "mean_gps_offset_m": float(size.mean())}
 

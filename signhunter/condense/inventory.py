@@ -99,6 +99,8 @@ class InventoryParams:
     post_min_overlap: float = 0.5
     # the most median relative range difference of one post's members (0: not checked)
     post_range_gap: float = 0.0
+    # the most share of two groups' member pairs seen apart for the groups to join (1: any)
+    post_max_against: float = 1.0
 
     def __post_init__(self) -> None:
         if self.facing_model not in FACING_MODELS:
@@ -109,6 +111,10 @@ class InventoryParams:
             v = getattr(self, f.name)
             if f.name not in ("facing_model", "side_model") and not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{f.name} must be a finite number >= 0, got {v!r}")
+        if self.post_max_against > 1:
+            raise ValueError(
+                f"post_max_against must be a share in [0, 1], got {self.post_max_against!r}"
+            )
 
 
 def default_inventory_path() -> Path:

@@ -12,12 +12,19 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   is at most ``post_range_gap`` (0: not checked). Two posts one behind the other along the road
   line up in the image from afar; their ranges tell them apart.
 
-Posts are the connected groups of such pairs (union-find). Within a post the slot is the
+Posts grow from such pairs, the nearest first (union-find), but a pair joins two groups only
+when their members were seen apart rarely enough: of the pairs across the two groups that lie
+within the radius and shared a frame, those not on one post (seen apart) may be at most
+``post_max_against`` of them (0.5 as shipped: no more apart than together; 1: any join goes
+through, the connected groups; pairs that never shared a frame count neither way). Without
+it one pair of boxes lined up from afar chained two posts 5-17 m apart into one, and moved
+their members to one position. Within a post the slot is the
 number of members that come before a member in most of their shared frames (stacked: the box
 centre higher in the image; side by side: further left), counted from 0; ties by the mean box
 centre, then by sign id. A sign alone is its own post, slot 0. ``post_id`` numbers the posts
 in the order of their first sign in the table (segment, first frame), from 0. The side-by-side
-relation and the left-first order were chosen on data/val and data/val2 (docs/results.md).
+relation and the left-first order were chosen on data/val and data/val2, the share of pairs
+seen apart on data/val-val4 (docs/results.md).
 """
 
 from __future__ import annotations
@@ -82,15 +89,9 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
     n = len(signs)
     ids = signs["sign_id"].to_numpy(np.int64)
     boxes = _boxes(tracks, ids)
-    parent = list(range(n))
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
     above: dict[tuple[int, int], int] = {}  # (i, j) -> > 0: i before j (pairs on one post)
+    apart: set[tuple[int, int]] = set()  # (i, j), i < j: in shared frames, not on one post
+    links: list[tuple[float, int, int]] = []  # (distance, i, j): the pairs on one post
     lat = signs["lat"].to_numpy(np.float64)
     lon = signs["lon"].to_numpy(np.float64)
     for idx in signs.groupby(signs["segment"].astype(str), sort=False).indices.values():
@@ -98,23 +99,20 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
             continue
         d = haversine_m(lat[idx, None], lon[idx, None], lat[None, idx], lon[None, idx])
         for a, b in zip(*np.triu_indices(len(idx), k=1), strict=True):
-            if d[a, b] > params.post_radius_m:
-                continue
             i, j = int(idx[a]), int(idx[b])
-            if ids[i] not in boxes or ids[j] not in boxes:
+            if d[a, b] > params.post_radius_m or ids[i] not in boxes or ids[j] not in boxes:
                 continue
             ok, order = on_one_post(
                 boxes[ids[i]], boxes[ids[j]], params.post_min_overlap, params.post_range_gap
             )
             if ok:
-                parent[root(j)] = root(i)
+                links.append((float(d[a, b]), i, j))
                 above[i, j], above[j, i] = order, -order
-    members: dict[int, list[int]] = {}
-    for i in range(n):
-        members.setdefault(root(i), []).append(i)
+            elif len(boxes[ids[i]].index.intersection(boxes[ids[j]].index)):
+                apart.add((i, j))
     post_id = np.zeros(n, dtype=np.int64)
     slot = np.zeros(n, dtype=np.int32)
-    for number, group in enumerate(sorted(members.values(), key=min)):
+    for number, group in enumerate(_join(n, links, above, apart, params.post_max_against)):
         post_id[group] = number
         if len(group) == 1:
             continue
@@ -124,6 +122,26 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
         for k, i in enumerate(order):
             slot[i] = k
     return post_id, slot
+
+
+def _join(n: int, links, together, apart, max_apart: float) -> list[list[int]]:
+    """The posts, each a list of row numbers, in the order of their first row: groups joined
+    along ``links`` (the nearest first) where at most ``max_apart`` of the pairs across the
+    two groups that were seen (``together`` or ``apart``) were seen apart."""
+    group = list(range(n))  # row -> its group's key
+    members = {i: [i] for i in range(n)}
+    for _, i, j in sorted(links):
+        gi, gj = group[i], group[j]
+        if gi == gj:
+            continue
+        cross = [(min(p, q), max(p, q)) for p in members[gi] for q in members[gj]]
+        n_apart = sum(c in apart for c in cross)
+        if n_apart > max_apart * (n_apart + sum(c in together for c in cross)):
+            continue
+        for k in members[gj]:
+            group[k] = gi
+        members[gi] += members.pop(gj)
+    return sorted(members.values(), key=min)
 
 
 def _mean_centre(b: pd.DataFrame | None) -> float:

@@ -150,6 +150,46 @@ def test_plates_side_by_side_share_a_post_the_left_one_first(make_track):
     assert slot.tolist() == [1, 0, 0]  # sign 2 (right) after sign 1 (left)
 
 
+def test_two_posts_are_not_chained_into_one_by_a_single_pair(make_track):
+    # four 20 px plates in one row, centres 40 px apart (x 100, 140, 180, 220): neighbours are
+    # side by side (40 < 2.5 * 20 = 50 px), signs two or three apart are not (80, 120 px) and
+    # were seen so in the same frames. Positions (north) 0, 0.4, 1.2, 1.6 m: the pairs 1-2 and
+    # 3-4 (0.4 m) join first, then 2-3 (0.8 m) would join the two posts. Of the posts' four
+    # member pairs one (2-3) is together and three (1-3, 1-4, 2-4) apart: 3 > 0.5 * 4 refuses
+    # the join, 3 <= 0.75 * 4 lets it through, and single linkage (1: any) chains all four.
+    cams = [(0, -30), (0, -20), (0, -10)]
+    t = [make_track(cams, (3, 0), track_id=k, first_detection_id=10 * k) for k in (1, 2, 3, 4)]
+    for k, x in enumerate((100, 140, 180, 220)):
+        t[k][["x1", "x2"]] = np.float32([x, x + 20])
+    tracks = pd.concat(t, ignore_index=True)
+    signs = _signs(tracks, {1: (3, 0), 2: (3, 0.4), 3: (3, 1.2), 4: (3, 1.6)})
+
+    def posts(share: float) -> list[int]:
+        params = InventoryParams(post_radius_m=2.0, post_max_against=share)
+        return group_posts(tracks, signs, params)[0].tolist()
+
+    assert posts(0.5) == [0, 0, 1, 1]
+    assert posts(0.75) == [0, 0, 0, 0]
+    assert posts(1.0) == [0, 0, 0, 0]
+
+
+def test_a_pair_never_seen_together_neither_joins_nor_parts_a_post(make_track):
+    # sign 1 over sign 2 in frames 0-2, sign 3 over sign 2 in frames 3-5 (sign 1 gone): 1-2 and
+    # 2-3 are together, 1-3 share no frame and count neither way, so even at a share of 0 (a
+    # single pair seen apart refuses a join) the three are one post
+    cams = [(0, -30), (0, -20), (0, -10)]
+    top, low = make_track(cams, (3, 0), track_id=1), make_track(cams, (3, 0), track_id=3)
+    low["frame"] += 3
+    mid = make_track(cams * 2, (3, 0), track_id=2, first_detection_id=20)
+    mid[["y1", "y2"]] = np.float32([130, 150])
+    low[["y1", "y2"]] = np.float32([160, 180])
+    low["detection_id"] += 10
+    tracks = pd.concat([top, mid, low], ignore_index=True)
+    signs = _signs(tracks, {1: (3, 0), 2: (3, 0.3), 3: (3, 0.6)})
+    params = InventoryParams(post_radius_m=1.5, post_max_against=0.0)
+    assert group_posts(tracks, signs, params)[0].tolist() == [0, 0, 0]
+
+
 def test_a_post_behind_another_is_told_apart_by_its_range(make_track):
     # sign 2 stacked under sign 1 in every frame, but its range is twice sign 1's in each: two
     # posts one behind the other (median |f1 - f2| / min = 1.0 > 0.5); with the check off
@@ -239,3 +279,16 @@ def test_the_shipped_parameters_load_and_a_bad_file_is_named(tmp_path):
     bad.write_text(json.dumps({"kind": "confidence", "params": {}}))
     with pytest.raises(ModelError, match="inventory"):
         load_inventory(bad)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("post_max_against", 1.5, r"post_max_against must be a share in \[0, 1\], got 1.5"),
+        ("post_max_against", -0.1, "post_max_against must be a finite number >= 0, got -0.1"),
+        ("post_radius_m", float("nan"), "post_radius_m must be a finite number >= 0, got nan"),
+    ],
+)
+def test_parameters_out_of_range_are_refused_naming_the_field(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        InventoryParams(**{field: value})
