@@ -4,11 +4,12 @@
 
 Each ``TRACKS TRUTH`` pair is a tracks table (``signhunter track``) of a synthetic world that no
 model was trained on and no other default was chosen on (data/val-val4), and that world's
-folder (its annotations, ``truth/signs.parquet`` and ``truth/poses.parquet``). The tracks are
-condensed once with the defaults but no posts (each sign keeps its own position); then each
-inventory constant is varied over a small grid, the posts grouped and their positions shared
-anew, and the signs of all worlds scored end to end (15 m, :mod:`signhunter.evaluate.inventory`),
-the figures pooled over the worlds' true positives:
+folder (its annotations and ``truth/``: ``signs.parquet``, ``annotations.parquet``,
+``poses.parquet``). The tracks are condensed once with the defaults but no posts (each sign but
+coincident ones keeps its own position); then each inventory constant is varied over a small
+grid, the posts grouped and their positions shared anew, and the signs of all worlds scored
+end to end (15 m, :mod:`signhunter.evaluate.inventory`), the figures pooled over the worlds'
+true positives:
 
 - ``label_near_px`` (the label vote's nearness scale; 0: no nearness), by TP label accuracy;
 - ``facing_model``, by the median facing error;
@@ -16,12 +17,12 @@ the figures pooled over the worlds' true positives:
   ``post_range_gap``, by the post grouping accuracy;
 - ``gps_sigma_m`` and ``ellipse_scale`` (the covariance is ``k (own + g^2 I)``): the GPS share
   ``k g^2`` is held at the camera's own GPS error on the worlds (the mean square, per axis, of
-  the true-minus-recorded camera offset averaged over the frames that boxed each truth sign,
+  the recorded-minus-true camera offset averaged over the frames that boxed each truth sign,
   ``benchmarks.position_error``); ``k`` is the one that puts a target share of the pooled TPs
   in their 90 % ellipse, the target (0.88-0.95) the one that puts the most worlds inside the
-  issue's band of 0.85-0.95 (ties: the target nearest 0.9). A world's GPS bias is shared by
-  all of its signs, so one world's coverage strays far from the pooled one, most often below
-  it: the band is met world by world, not in the pool.
+  issue's band of 0.85-0.95 (ties: the target nearest 0.9, then the lower). A world's GPS
+  bias is shared by all of its signs, so one world's coverage strays far from the pooled one,
+  most often below it: the band is met world by world, not in the pool.
 
 Prints every figure (pooled, and per world for the chosen constants); ``--write`` stores the
 chosen constants, with the figures and this command as provenance, in the shipped file.
@@ -185,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"post_range_gap {gap:.2f}: grouping {_f(gaps[gap])}")
     chosen = replace(chosen, post_range_gap=max(POST_RANGE_GAPS, key=lambda g: (gaps[g], -g)))
     figures["post_grouping_accuracy"] = gaps[chosen.post_range_gap]
-    chosen = replace(chosen, **_ellipse(worlds, chosen, score, figures))
+    chosen = replace(chosen, **_ellipse(worlds, chosen, figures))
     final = score(chosen)
     keys = ("ellipse_coverage_50", "ellipse_coverage_90", "side_accuracy", "label_accuracy")
     figures.update({k: final[k] for k in keys})
@@ -240,7 +241,7 @@ def choose_ellipse(
     return chosen, rows
 
 
-def _ellipse(worlds, chosen: InventoryParams, score, figures: dict) -> dict:
+def _ellipse(worlds, chosen: InventoryParams, figures: dict) -> dict:
     """``gps_sigma_m`` and ``ellipse_scale`` (module docstring, :func:`choose_ellipse`)."""
     offsets = pd.concat([w.gps for w in worlds])
     share = gps_share(offsets)

@@ -109,7 +109,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
                 links.append((float(d[a, b]), i, j))
                 above[i, j], above[j, i] = order, -order
             elif len(boxes[ids[i]].index.intersection(boxes[ids[j]].index)):
-                apart.add((i, j))
+                apart.add((min(i, j), max(i, j)))
     post_id = np.zeros(n, dtype=np.int64)
     slot = np.zeros(n, dtype=np.int32)
     for number, group in enumerate(_join(n, links, above, apart, params.post_max_against)):

@@ -174,7 +174,7 @@ def test_two_posts_are_not_chained_into_one_by_a_single_pair(make_track):
 
 
 def test_a_pair_never_seen_together_neither_joins_nor_parts_a_post(make_track):
-    # sign 1 over sign 2 in frames 0-2, sign 3 over sign 2 in frames 3-5 (sign 1 gone): 1-2 and
+    # sign 1 over sign 2 in frames 0-2, sign 3 under sign 2 in frames 3-5 (sign 1 gone): 1-2 and
     # 2-3 are together, 1-3 share no frame and count neither way, so even at a share of 0 (a
     # single pair seen apart refuses a join) the three are one post
     cams = [(0, -30), (0, -20), (0, -10)]
