@@ -9,13 +9,15 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   vertically by that share of the shorter box, their centres under 2.5 widths apart: two
   small plates mounted in a row), and
 - their ranges agree: in those frames, the median of ``|forward_a - forward_b| / min(forward)``
-  is at most ``post_range_gap`` (0: not checked). Two posts one behind the other along the road
-  line up in the image from afar; their ranges tell them apart.
+  is at most ``post_range_gap`` (0: not checked, as shipped). Two posts one behind the other
+  along the road line up in the image from afar, and their ranges can tell them apart; but a
+  range read from box size errs by more than that on small plates, and on six worlds the check
+  split more true posts than it kept apart.
 
 Posts grow from such pairs, the nearest first (union-find), but a pair joins two groups only
 when their members were seen apart rarely enough: of the pairs across the two groups that lie
 within the radius and shared a frame, those not on one post (seen apart) may be at most
-``post_max_against`` of them (0.5 as shipped: no more apart than together; 1: any join goes
+``post_max_against`` of them (0.34 as shipped: at most one in three; 1: any join goes
 through, the connected groups; pairs that never shared a frame count neither way). Without
 it one pair of boxes lined up from afar chained two posts 5-17 m apart into one, and moved
 their members to one position. Within a post the slot is the
@@ -24,7 +26,7 @@ centre higher in the image; side by side: further left), counted from 0; ties by
 centre, then by sign id. A sign alone is its own post, slot 0. ``post_id`` numbers the posts
 in the order of their first sign in the table (segment, first frame), from 0. The side-by-side
 relation and the left-first order were chosen on data/val and data/val2, the share of pairs
-seen apart on data/val-val4 (docs/results.md).
+seen apart and the range check (off as shipped) on data/val-val6 (docs/results.md).
 """
 
 from __future__ import annotations
