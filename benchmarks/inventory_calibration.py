@@ -14,7 +14,8 @@ true positives:
 - ``label_near_px`` (the label vote's nearness scale; 0: no nearness), by TP label accuracy;
 - ``facing_model``, by the median facing error;
 - ``post_radius_m``, ``post_min_overlap`` and ``post_max_against`` together, then
-  ``post_range_gap``, by the post grouping accuracy;
+  ``post_range_gap``, then ``post_max_drift`` (ties: off, then the widest), by the post
+  grouping accuracy;
 - ``gps_sigma_m`` and ``ellipse_scale`` (the covariance is ``k (own + g^2 I)``): the GPS share
   ``k g^2`` is held at the camera's own GPS error on the worlds (the mean square, per axis, of
   the recorded-minus-true camera offset averaged over the frames that boxed each truth sign,
@@ -61,6 +62,7 @@ POST_RADII = (1.5, 3.0, 5.0, 8.0, 10.0, 12.0)
 POST_OVERLAPS = (0.3, 0.5, 0.7)
 POST_RANGE_GAPS = (0.0, 0.25, 0.35, 0.5, 0.75)
 POST_AGAINST = (1.0, 0.67, 0.5, 0.34, 0.0)
+POST_DRIFTS = (0.0, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
 GPS_SIGMAS = tuple(np.arange(2.0, 8.01, 0.25).round(2).tolist())
 ELLIPSE_TARGETS = (0.88, 0.89, 0.9, 0.91, 0.92, 0.93, 0.94, 0.95)
 ELLIPSE_BAND = (0.85, 0.95)  # issue 13: a world's 90 % ellipse coverage
@@ -185,7 +187,13 @@ def main(argv: list[str] | None = None) -> int:
         gaps[gap] = score(replace(chosen, post_range_gap=gap))["post_grouping_accuracy"]
         print(f"post_range_gap {gap:.2f}: grouping {_f(gaps[gap])}")
     chosen = replace(chosen, post_range_gap=max(POST_RANGE_GAPS, key=lambda g: (gaps[g], -g)))
-    figures["post_grouping_accuracy"] = gaps[chosen.post_range_gap]
+    drifts = {}
+    for dr in POST_DRIFTS:
+        drifts[dr] = score(replace(chosen, post_max_drift=dr))["post_grouping_accuracy"]
+        print(f"post_max_drift {dr:.2f}: grouping {_f(drifts[dr])}")
+    # ties: off, then the widest (the one that refuses the fewest joins)
+    chosen = replace(chosen, post_max_drift=max(POST_DRIFTS, key=lambda d: (drifts[d], d == 0, d)))
+    figures["post_grouping_accuracy"] = drifts[chosen.post_max_drift]
     chosen = replace(chosen, **_ellipse(worlds, chosen, figures))
     final = score(chosen)
     keys = ("ellipse_coverage_50", "ellipse_coverage_90", "side_accuracy", "label_accuracy")

@@ -102,6 +102,8 @@ class InventoryParams:
     post_range_gap: float = 0.0
     # the most share of two groups' member pairs seen apart for the groups to join (1: any)
     post_max_against: float = 1.0
+    # the most drift of two members' box-scale log ratio, near against far (0: not checked)
+    post_max_drift: float = 0.0
 
     def __post_init__(self) -> None:
         if self.facing_model not in FACING_MODELS:

@@ -12,7 +12,13 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   is at most ``post_range_gap`` (0: not checked, as shipped). Two posts one behind the other
   along the road line up in the image from afar, and their ranges can tell them apart; but a
   range read from box size errs by more than that on small plates, and on six worlds the check
-  split more true posts than it kept apart.
+  split more true posts than it kept apart;
+- their sizes keep their ratio: :func:`size_drift`, how far the log ratio of their box scales
+  moves between the nearer and the farther half of those frames, is at most
+  ``post_max_drift`` (0: not checked). Two plates of one post keep the ratio of their sizes at
+  every range; of two posts at ranges ``d`` and ``d + D`` the ratio holds ``(d + D) / d`` on
+  top of that, which grows as the camera closes in. The cue needs no range model: it compares
+  the two boxes with each other, frame by frame.
 
 Posts grow from such pairs, the nearest first (union-find), but a pair joins two groups only
 when their members were seen apart rarely enough: of the pairs across the two groups that lie
@@ -48,14 +54,37 @@ def _boxes(tracks: pd.DataFrame, ids: np.ndarray) -> dict[int, pd.DataFrame]:
 ROW_REACH = 2.5  # side by side: centres under this many widths apart
 
 
+def size_drift(a: pd.DataFrame, b: pd.DataFrame) -> float:
+    """How far the log ratio of two signs' box scales (``sqrt(width * height)``) moves between
+    their nearer and their farther frames: ``|median(r near) - median(r far)|`` with ``r =
+    log(scale_a / scale_b)`` per frame, the frames ordered by the smaller box (the larger the
+    nearer), ``n // 2`` of them in each half (0.0 for one frame). On one post the ratio is the
+    ratio of the plates' sizes, the same from afar and near; of two posts at ranges ``d`` and
+    ``d + D`` it is ``log((d + D) / d)`` apart from that and grows as the camera closes in."""
+    if len(a) < 2:
+        return 0.0
+    sa = np.sqrt((a["x2"] - a["x1"]).to_numpy() * (a["y2"] - a["y1"]).to_numpy())
+    sb = np.sqrt((b["x2"] - b["x1"]).to_numpy() * (b["y2"] - b["y1"]).to_numpy())
+    sa, sb = np.maximum(sa, 1e-6), np.maximum(sb, 1e-6)
+    ratio = np.log(sa / sb)
+    order = np.argsort(-np.minimum(sa, sb), kind="stable")
+    half = len(order) // 2
+    return float(abs(np.median(ratio[order[:half]]) - np.median(ratio[order[-half:]])))
+
+
 def on_one_post(
-    a: pd.DataFrame, b: pd.DataFrame, min_overlap: float, range_gap: float = 0.0
+    a: pd.DataFrame,
+    b: pd.DataFrame,
+    min_overlap: float,
+    range_gap: float = 0.0,
+    max_drift: float = 0.0,
 ) -> tuple[bool, int]:
     """``(together, a_first)``: whether boxes ``a`` and ``b`` (per frame) are stacked or side
     by side in most shared frames (and, ``range_gap`` > 0 with a ``forward_m`` column, at
-    ranges whose median relative difference in those frames is at most ``range_gap``), and in
-    how many of those ``a`` comes first (higher, or further left) minus those where ``b``
-    does."""
+    ranges whose median relative difference in those frames is at most ``range_gap``; and,
+    ``max_drift`` > 0, with a :func:`size_drift` over those frames of at most ``max_drift``),
+    and in how many of those ``a`` comes first (higher, or further left) minus those where
+    ``b`` does."""
     shared = a.index.intersection(b.index)
     if not len(shared):
         return False, 0
@@ -72,14 +101,16 @@ def on_one_post(
         np.abs(xa - xb) < ROW_REACH * np.maximum(wa, wb).to_numpy()
     )
     row &= ~column
-    if (column | row).sum() * 2 < len(shared):
+    both = column | row
+    if both.sum() * 2 < len(shared):
         return False, 0
     if range_gap > 0 and "forward_m" in a.columns and "forward_m" in b.columns:
         fa, fb = a["forward_m"].to_numpy(np.float64), b["forward_m"].to_numpy(np.float64)
-        both = column | row
         rel = np.abs(fa - fb)[both] / np.maximum(np.minimum(fa, fb)[both], 1.0)
         if np.median(rel) > range_gap:
             return False, 0
+    if max_drift > 0 and size_drift(a[both], b[both]) > max_drift:
+        return False, 0
     first = (column & (ya < yb)) | (row & (xa < xb))
     second = (column & (ya > yb)) | (row & (xa > xb))
     return True, int(first.sum() - second.sum())
@@ -105,7 +136,11 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
             if d[a, b] > params.post_radius_m or ids[i] not in boxes or ids[j] not in boxes:
                 continue
             ok, order = on_one_post(
-                boxes[ids[i]], boxes[ids[j]], params.post_min_overlap, params.post_range_gap
+                boxes[ids[i]],
+                boxes[ids[j]],
+                params.post_min_overlap,
+                params.post_range_gap,
+                params.post_max_drift,
             )
             if ok:
                 links.append((float(d[a, b]), i, j))

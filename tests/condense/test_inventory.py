@@ -18,7 +18,7 @@ from signhunter.condense.inventory import (
     share_post_positions,
     sign_fields,
 )
-from signhunter.condense.posts import group_posts
+from signhunter.condense.posts import group_posts, size_drift
 from signhunter.condense.stage import condense
 from signhunter.errors import ModelError
 from signhunter.geo import local_en_inverse
@@ -208,6 +208,51 @@ def test_a_post_behind_another_is_told_apart_by_its_range(make_track):
     assert group_posts(tracks, signs, apart)[0].tolist() == [0, 0]
 
 
+def _squares(sides, x=500.0, top=100.0) -> pd.DataFrame:
+    """Square boxes of these sides, one a frame from 0, centred on ``x``, tops at ``top``."""
+    sides = np.asarray(sides, np.float64)
+    return pd.DataFrame(
+        {"x1": x - sides / 2, "y1": top, "x2": x + sides / 2, "y2": top + sides},
+        index=pd.RangeIndex(len(sides), name="frame"),
+    )
+
+
+def test_size_drift_is_the_change_of_the_scale_ratio_near_against_far():
+    # box side = 800 px m / range. Sign a at 40 then 20 m (20, 40 px), sign b 10 m behind it at
+    # 50 then 30 m (16, 26.67 px): the ratio a / b is 50 / 40 = 1.25 from afar and 30 / 20 =
+    # 1.5 near, a drift of log(1.5 / 1.25) = log 1.2. A plate half a sign's size on its post
+    # keeps the ratio 2 at every range: no drift. One frame: nothing to compare.
+    a, b = _squares([800 / 40, 800 / 20]), _squares([800 / 50, 800 / 30], top=200)
+    assert size_drift(a, b) == pytest.approx(np.log(1.2))
+    assert size_drift(b, a) == pytest.approx(np.log(1.2))
+    plate = _squares([10, 20], top=200)
+    assert size_drift(a, plate) == pytest.approx(0.0, abs=1e-12)
+    assert size_drift(a.iloc[:1], b.iloc[:1]) == 0.0
+
+
+def test_a_post_behind_another_is_told_apart_by_the_drift_of_its_size(make_track):
+    # sign 2 stacked under sign 1 in four frames, 10 m behind it: sign 1 at 40, 35, 25, 20 m,
+    # sign 2 at 50, 45, 35, 30 m (sides 800 / range). Nearest first by the smaller box (sign
+    # 2's): frames 3 and 2 (ratios 30 / 20 = 1.5, 35 / 25 = 1.4), then 1 and 0 (45 / 35, 50 /
+    # 40 = 1.25). The drift is the difference of the halves' medians (means of two):
+    # (log 1.5 + log 1.4 - log(45 / 35) - log 1.25) / 2 = 0.1337: apart at 0.1, one post at
+    # 0.15 and with the check off (0).
+    cams = [(0, -30), (0, -20), (0, -10), (0, -5)]
+    t = [make_track(cams, (3, 0), track_id=k, first_detection_id=10 * k) for k in (1, 2)]
+    near, far = np.array([40.0, 35, 25, 20]), np.array([50.0, 45, 35, 30])
+    for track, ranges, top in ((t[0], near, 100.0), (t[1], far, 160.0)):
+        track[["x1", "y1", "x2", "y2"]] = _squares(800 / ranges, top=top).to_numpy(np.float32)
+    tracks = pd.concat(t, ignore_index=True)
+    signs = _signs(tracks, {1: (3, 0), 2: (3, 0.5)})
+    drift = (np.log(1.5) + np.log(1.4) - np.log(45 / 35) - np.log(1.25)) / 2
+    assert drift == pytest.approx(0.1337, abs=1e-4)
+    apart = InventoryParams(post_radius_m=1.5, post_max_drift=0.1)
+    assert group_posts(tracks, signs, apart)[0].tolist() == [0, 1]
+    for off_or_wide in (0.0, 0.15):
+        params = InventoryParams(post_radius_m=1.5, post_max_drift=off_or_wide)
+        assert group_posts(tracks, signs, params)[0].tolist() == [0, 0]
+
+
 def test_the_signs_of_one_post_share_its_position():
     # two members of post 0, 2 m apart east, their own covariances (less the GPS share k g^2 =
     # 0.5 * 2^2 = 2 on both axes) 1 and 3 m^2 east, 2 m^2 north: the information-weighted east
@@ -287,6 +332,7 @@ def test_the_shipped_parameters_load_and_a_bad_file_is_named(tmp_path):
         ("post_max_against", 1.5, r"post_max_against must be a share in \[0, 1\], got 1.5"),
         ("post_max_against", -0.1, "post_max_against must be a finite number >= 0, got -0.1"),
         ("post_radius_m", float("nan"), "post_radius_m must be a finite number >= 0, got nan"),
+        ("post_max_drift", -0.2, "post_max_drift must be a finite number >= 0, got -0.2"),
     ],
 )
 def test_parameters_out_of_range_are_refused_naming_the_field(field, value, message):

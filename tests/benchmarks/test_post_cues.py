@@ -1,0 +1,65 @@
+"""benchmarks.post_cues: the pairs of truth signs and the drift table, worked by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmarks.post_cues import drift_table, post_pairs
+
+M_PER_DEG = 6_371_000 * np.pi / 180  # one degree of latitude on the paper's sphere
+
+
+def _boxes(sign: str, sides, x: float, top: float, segment="s0") -> pd.DataFrame:
+    sides = np.asarray(sides, np.float64)
+    return pd.DataFrame(
+        {
+            "segment": segment,
+            "sign_id": sign,
+            "frame": np.arange(len(sides)),
+            "x1": x - sides / 2,
+            "y1": top,
+            "x2": x + sides / 2,
+            "y2": top + sides,
+        }
+    )
+
+
+def test_pairs_of_boxed_signs_are_linked_and_drift_as_their_posts_say():
+    # a and b on post 0 (b a plate half a's size under it: ratio 2 in every frame, drift 0);
+    # c on post 1, 10 m north, stacked over a at 50 then 30 m while a is at 40 then 20 m (sides
+    # 800 / range): a / c is 1.25 from afar and 1.5 near, a drift of log 1.2; b / c the same.
+    # d, 20 m north, lies beyond the 15 m radius of everything but c (10 m), and never shares a
+    # frame with it: no pair. e is in another segment.
+    ann = pd.concat(
+        [
+            _boxes("a", [20, 40], 500, 300),
+            _boxes("b", [10, 20], 500, 400),
+            _boxes("c", [16, 800 / 30], 500, 100),
+            _boxes("d", [30], 900, 300).assign(frame=5),
+            _boxes("e", [20, 40], 500, 300, segment="s1"),
+        ],
+        ignore_index=True,
+    )
+    north = {"a": 0.0, "b": 0.0, "c": 10.0, "d": 20.0, "e": 0.0}
+    post = {"a": 0, "b": 0, "c": 1, "d": 2, "e": 0}
+    signs = pd.DataFrame(
+        {
+            "sign_id": list(north),
+            "lat": [n / M_PER_DEG for n in north.values()],
+            "lon": 0.0,
+            "post_id": list(post.values()),
+        }
+    )
+    pairs = post_pairs(ann, signs, radius_m=15.0, min_overlap=0.7)
+    assert pairs[["sign_a", "sign_b"]].values.tolist() == [["a", "b"], ["a", "c"], ["b", "c"]]
+    assert pairs["distance_m"].tolist() == pytest.approx([0.0, 10.0, 10.0])
+    assert pairs["same_post"].tolist() == [True, False, False]
+    assert pairs["linked"].tolist() == [True, True, True]
+    assert pairs["drift"].tolist() == pytest.approx([0.0, np.log(1.2), np.log(1.2)], abs=1e-12)
+    # log 1.2 = 0.182: a limit of 0.1 or 0.15 keeps both links across the posts apart, 0.2 none;
+    # no limit splits a and b
+    table = drift_table(pairs, drifts=(0.1, 0.15, 0.2))
+    assert table["kept_apart"].tolist() == [2, 2, 0]
+    assert table["split"].tolist() == [0, 0, 0]
