@@ -17,8 +17,11 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   moves between the nearer and the farther half of those frames, is at most
   ``post_max_drift`` (0: not checked). Two plates of one post keep the ratio of their sizes at
   every range; of two posts at ranges ``d`` and ``d + D`` the ratio holds ``(d + D) / d`` on
-  top of that, which grows as the camera closes in. The cue needs no range model: it compares
-  the two boxes with each other, frame by frame.
+  top of that, which grows as the camera closes in. Off as shipped: on the true boxes it
+  refused 47 of 77 links across two posts and split none of 463 on one (0.1), but the wrong
+  joins are seen in one to four shared frames, where the detector's boxes (a thin plate a few
+  pixels high, a box over two stacked plates) drift as much on one post as on two: on
+  data/val6 every limit from 0.1 to 0.4 lowered the post grouping.
 
 Posts grow from such pairs, the nearest first (union-find), but a pair joins two groups only
 when their members were seen apart rarely enough: of the pairs across the two groups that lie
