@@ -18,7 +18,7 @@ import argparse
 import numpy as np
 import pandas as pd
 
-from signhunter.condense.posts import on_one_post, size_drift
+from signhunter.condense.posts import on_one_post, size_drift, stacked_frames
 from signhunter.geo import haversine_m
 from signhunter.synth.config import SynthConfig
 from signhunter.synth.generate import world_tables
@@ -32,8 +32,8 @@ def post_pairs(
 ) -> pd.DataFrame:
     """One row per pair of boxed signs of one segment within ``radius_m`` that shared a frame:
     ``sign_a``, ``sign_b``, ``distance_m`` (true), ``same_post`` (truth), ``linked``
-    (:func:`on_one_post` on the true boxes) and ``drift`` (:func:`size_drift` over the frames
-    both were boxed in)."""
+    (:func:`on_one_post` on the true boxes) and ``drift`` (:func:`size_drift` over the shared
+    frames where the boxes are stacked or side by side, as ``on_one_post`` measures it)."""
     cols = ["frame", "x1", "y1", "x2", "y2"]
     rows = []
     truth = signs.set_index("sign_id")
@@ -56,7 +56,9 @@ def post_pairs(
                 shared = a.index.intersection(b.index)
                 if d[i, j] > radius_m or not len(shared):
                     continue
-                linked, _ = on_one_post(a, b, min_overlap)
+                linked = on_one_post(a, b, min_overlap).together
+                column, row = stacked_frames(a, b, min_overlap)
+                both = column | row
                 rows.append(
                     {
                         "segment": seg,
@@ -65,7 +67,7 @@ def post_pairs(
                         "distance_m": float(d[i, j]),
                         "same_post": bool(post[i] == post[j]),
                         "linked": bool(linked),
-                        "drift": size_drift(a.loc[shared], b.loc[shared]),
+                        "drift": size_drift(a.loc[shared][both], b.loc[shared][both]),
                     }
                 )
     return pd.DataFrame(

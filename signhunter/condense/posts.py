@@ -18,18 +18,20 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   ``post_max_drift`` (0: not checked). Two plates of one post keep the ratio of their sizes at
   every range; of two posts at ranges ``d`` and ``d + D`` the ratio holds ``(d + D) / d`` on
   top of that, which grows as the camera closes in. Off as shipped: on the true boxes it
-  refused 47 of 77 links across two posts and split none of 463 on one (0.1), but the wrong
+  refused 25 of 77 links across two posts and split none of 463 on one (0.1), but the wrong
   joins are seen in one to four shared frames, where the detector's boxes (a thin plate a few
   pixels high, a box over two stacked plates) drift as much on one post as on two: on
   data/val6 every limit from 0.1 to 0.4 lowered the post grouping.
 
 Posts grow from such pairs, the nearest first (union-find), but a pair joins two groups only
 when their members were seen apart rarely enough: of the pairs across the two groups that lie
-within the radius and shared a frame, those not on one post (seen apart) may be at most
+within the radius and shared a frame, those not stacked or side by side in most of their
+shared frames (seen apart) may be at most
 ``post_max_against`` of them (0.34 as shipped: at most one in three; 1: any join goes
-through, the connected groups; pairs that never shared a frame count neither way). Without
-it one pair of boxes lined up from afar chained two posts 5-17 m apart into one, and moved
-their members to one position. Within a post the slot is the
+through, the connected groups; pairs that never shared a frame count neither way, and so do
+pairs whose boxes stack but the range or the size check refused). Without it two pairs of
+boxes lined up from afar chained two posts 10.6 m apart into one (data/val2 seg_001), and
+moved their five members to one position. Within a post the slot is the
 number of members that come before a member in most of their shared frames (stacked: the box
 centre higher in the image; side by side: further left), counted from 0; ties by the mean box
 centre, then by sign id. A sign alone is its own post, slot 0. ``post_id`` numbers the posts
@@ -39,6 +41,8 @@ seen apart and the range check (off as shipped) on data/val-val6 (docs/results.m
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -75,22 +79,24 @@ def size_drift(a: pd.DataFrame, b: pd.DataFrame) -> float:
     return float(abs(np.median(ratio[order[:half]]) - np.median(ratio[order[-half:]])))
 
 
-def on_one_post(
-    a: pd.DataFrame,
-    b: pd.DataFrame,
-    min_overlap: float,
-    range_gap: float = 0.0,
-    max_drift: float = 0.0,
-) -> tuple[bool, int]:
-    """``(together, a_first)``: whether boxes ``a`` and ``b`` (per frame) are stacked or side
-    by side in most shared frames (and, ``range_gap`` > 0 with a ``forward_m`` column, at
-    ranges whose median relative difference in those frames is at most ``range_gap``; and,
-    ``max_drift`` > 0, with a :func:`size_drift` over those frames of at most ``max_drift``),
-    and in how many of those ``a`` comes first (higher, or further left) minus those where
-    ``b`` does."""
+class PairVerdict(NamedTuple):
+    """What the boxes of two signs say of them: ``together`` (on one post), ``apart`` (seen
+    in shared frames and not stacked or side by side in most of them) and ``a_first``, in how
+    many of the frames ``a`` comes first (higher, or further left) minus those where ``b``
+    does. A pair refused by the range or the size check only is neither together nor apart:
+    its boxes stack, and the check doubts that they are one post without seeing them apart."""
+
+    together: bool
+    apart: bool
+    a_first: int
+
+
+def stacked_frames(a: pd.DataFrame, b: pd.DataFrame, min_overlap: float):
+    """``(column, row)`` over the frames shared by boxes ``a`` and ``b`` (per frame, in the
+    order of ``a.index.intersection(b.index)``): stacked (overlapping horizontally by at least
+    ``min_overlap`` of the narrower box) and side by side (overlapping vertically by that
+    share of the shorter box, centres under ``ROW_REACH`` widths apart, and not stacked)."""
     shared = a.index.intersection(b.index)
-    if not len(shared):
-        return False, 0
     a, b = a.loc[shared], b.loc[shared]
     x_overlap = np.minimum(a["x2"], b["x2"]) - np.maximum(a["x1"], b["x1"])
     y_overlap = np.minimum(a["y2"], b["y2"]) - np.maximum(a["y1"], b["y1"])
@@ -98,25 +104,44 @@ def on_one_post(
     narrow = np.maximum(np.minimum(wa, wb), 1e-6)
     short = np.maximum(np.minimum(a["y2"] - a["y1"], b["y2"] - b["y1"]), 1e-6)
     xa, xb = ((a["x1"] + a["x2"]) / 2).to_numpy(), ((b["x1"] + b["x2"]) / 2).to_numpy()
-    ya, yb = ((a["y1"] + a["y2"]) / 2).to_numpy(), ((b["y1"] + b["y2"]) / 2).to_numpy()
     column = (x_overlap / narrow).to_numpy() >= min_overlap
     row = ((y_overlap / short).to_numpy() >= min_overlap) & (
         np.abs(xa - xb) < ROW_REACH * np.maximum(wa, wb).to_numpy()
     )
-    row &= ~column
+    return column, row & ~column
+
+
+def on_one_post(
+    a: pd.DataFrame,
+    b: pd.DataFrame,
+    min_overlap: float,
+    range_gap: float = 0.0,
+    max_drift: float = 0.0,
+) -> PairVerdict:
+    """Whether boxes ``a`` and ``b`` (per frame) are stacked or side by side in most shared
+    frames (:func:`stacked_frames`) and, ``range_gap`` > 0 with a ``forward_m`` column, at
+    ranges whose median relative difference in those frames is at most ``range_gap``; and,
+    ``max_drift`` > 0, with a :func:`size_drift` over those frames of at most ``max_drift``."""
+    shared = a.index.intersection(b.index)
+    if not len(shared):
+        return PairVerdict(False, False, 0)
+    column, row = stacked_frames(a, b, min_overlap)
     both = column | row
     if both.sum() * 2 < len(shared):
-        return False, 0
+        return PairVerdict(False, True, 0)
+    a, b = a.loc[shared], b.loc[shared]
     if range_gap > 0 and "forward_m" in a.columns and "forward_m" in b.columns:
         fa, fb = a["forward_m"].to_numpy(np.float64), b["forward_m"].to_numpy(np.float64)
         rel = np.abs(fa - fb)[both] / np.maximum(np.minimum(fa, fb)[both], 1.0)
         if np.median(rel) > range_gap:
-            return False, 0
+            return PairVerdict(False, False, 0)
     if max_drift > 0 and size_drift(a[both], b[both]) > max_drift:
-        return False, 0
+        return PairVerdict(False, False, 0)
+    xa, xb = ((a["x1"] + a["x2"]) / 2).to_numpy(), ((b["x1"] + b["x2"]) / 2).to_numpy()
+    ya, yb = ((a["y1"] + a["y2"]) / 2).to_numpy(), ((b["y1"] + b["y2"]) / 2).to_numpy()
     first = (column & (ya < yb)) | (row & (xa < xb))
     second = (column & (ya > yb)) | (row & (xa > xb))
-    return True, int(first.sum() - second.sum())
+    return PairVerdict(True, False, int(first.sum() - second.sum()))
 
 
 def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.ndarray, np.ndarray]:
@@ -126,7 +151,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
     ids = signs["sign_id"].to_numpy(np.int64)
     boxes = _boxes(tracks, ids)
     above: dict[tuple[int, int], int] = {}  # (i, j) -> > 0: i before j (pairs on one post)
-    apart: set[tuple[int, int]] = set()  # (i, j), i < j: in shared frames, not on one post
+    apart: set[tuple[int, int]] = set()  # (i, j), i < j: shared frames, not stacked in most
     links: list[tuple[float, int, int]] = []  # (distance, i, j): the pairs on one post
     lat = signs["lat"].to_numpy(np.float64)
     lon = signs["lon"].to_numpy(np.float64)
@@ -138,17 +163,17 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
             i, j = int(idx[a]), int(idx[b])
             if d[a, b] > params.post_radius_m or ids[i] not in boxes or ids[j] not in boxes:
                 continue
-            ok, order = on_one_post(
+            verdict = on_one_post(
                 boxes[ids[i]],
                 boxes[ids[j]],
                 params.post_min_overlap,
                 params.post_range_gap,
                 params.post_max_drift,
             )
-            if ok:
+            if verdict.together:
                 links.append((float(d[a, b]), i, j))
-                above[i, j], above[j, i] = order, -order
-            elif len(boxes[ids[i]].index.intersection(boxes[ids[j]].index)):
+                above[i, j], above[j, i] = verdict.a_first, -verdict.a_first
+            elif verdict.apart:
                 apart.add((min(i, j), max(i, j)))
     post_id = np.zeros(n, dtype=np.int64)
     slot = np.zeros(n, dtype=np.int32)

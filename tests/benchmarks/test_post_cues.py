@@ -63,3 +63,38 @@ def test_pairs_of_boxed_signs_are_linked_and_drift_as_their_posts_say():
     table = drift_table(pairs, drifts=(0.1, 0.15, 0.2))
     assert table["kept_apart"].tolist() == [2, 2, 0]
     assert table["split"].tolist() == [0, 0, 0]
+
+
+def test_the_drift_is_measured_over_the_stacked_frames_and_unstacked_pairs_are_not_linked():
+    # g over h on one post in frames 0 and 1 (ratio 2 both times: drift 0); in frame 2 h's box
+    # is 400 px to the right and 40 px high (ratio 60 / 40 = 1.5), not stacked. Two of three
+    # frames stacked: linked. Over all three frames the drift would be log(2 / 1.5) (nearest
+    # frame 2, farthest frame 0); over the stacked ones it is 0, as on_one_post measures it.
+    # i and j, 5 m apart in another segment, stand 800 px apart in both shared frames.
+    ann = pd.concat(
+        [
+            _boxes("g", [20, 40, 60], 500, 300, segment="s2"),
+            _boxes("h", [10, 20], 500, 400, segment="s2"),
+            _boxes("h", [40], 900, 400, segment="s2").assign(frame=2),
+            _boxes("i", [20, 20], 100, 300, segment="s3"),
+            _boxes("j", [20, 20], 900, 300, segment="s3"),
+        ],
+        ignore_index=True,
+    )
+    signs = pd.DataFrame(
+        {
+            "sign_id": ["g", "h", "i", "j"],
+            "lat": [0.0, 0.0, 0.0, 5 / M_PER_DEG],
+            "lon": 0.0,
+            "post_id": [0, 0, 1, 2],
+        }
+    )
+    pairs = post_pairs(ann, signs, radius_m=15.0, min_overlap=0.7)
+    assert pairs[["sign_a", "sign_b"]].values.tolist() == [["g", "h"], ["i", "j"]]
+    assert pairs["same_post"].tolist() == [True, False]
+    assert pairs["linked"].tolist() == [True, False]
+    assert pairs["drift"].iloc[0] == pytest.approx(0.0, abs=1e-12)
+    # the unlinked pair counts in neither column of the table
+    table = drift_table(pairs, drifts=(0.0, 0.1))
+    assert table["kept_apart"].tolist() == [0, 0]
+    assert table["split"].tolist() == [0, 0]

@@ -18,7 +18,7 @@ from signhunter.condense.inventory import (
     share_post_positions,
     sign_fields,
 )
-from signhunter.condense.posts import group_posts, size_drift
+from signhunter.condense.posts import PairVerdict, group_posts, on_one_post, size_drift
 from signhunter.condense.stage import condense
 from signhunter.errors import ModelError
 from signhunter.geo import local_en_inverse
@@ -251,6 +251,40 @@ def test_a_post_behind_another_is_told_apart_by_the_drift_of_its_size(make_track
     for off_or_wide in (0.0, 0.15):
         params = InventoryParams(post_radius_m=1.5, post_max_drift=off_or_wide)
         assert group_posts(tracks, signs, params)[0].tolist() == [0, 0]
+
+
+def test_a_pair_is_together_apart_or_neither():
+    # a over a plate half its size: together, a first in both frames. a beside a box 400 px to
+    # its right: apart. a over b, whose scale ratio drifts by log 1.2 = 0.18 (the test above):
+    # together with no size check, and neither together nor apart at 0.1, a doubt the size
+    # check raises without having seen them apart. No shared frame: neither.
+    a, b = _squares([800 / 40, 800 / 20]), _squares([800 / 50, 800 / 30], top=200)
+    plate = _squares([10, 20], top=200)
+    assert on_one_post(a, plate, 0.7) == PairVerdict(together=True, apart=False, a_first=2)
+    assert on_one_post(plate, a, 0.7) == PairVerdict(True, False, -2)
+    assert on_one_post(a, _squares([20, 40], x=900.0), 0.7) == PairVerdict(False, True, 0)
+    assert on_one_post(a, b, 0.7) == PairVerdict(True, False, 2)
+    assert on_one_post(a, b, 0.7, max_drift=0.1) == PairVerdict(False, False, 0)
+    later = _squares([10, 20], top=200).set_axis(pd.Index([5, 6], name="frame"))
+    assert on_one_post(a, later, 0.7) == PairVerdict(False, False, 0)
+
+
+def test_a_pair_the_range_check_refuses_does_not_part_its_post(make_track):
+    # signs 1, 2, 3 stacked in every frame, ranges 1, 1.5 and 2 times sign 1's: at a range gap
+    # of 0.5, 1-2 (0.5) and 2-3 (0.5 / 1.5) are linked and 1-3 (1.0) refused. Refused by the
+    # range alone, 1-3 counts neither way, so even at a share of 0 the three are one post; a
+    # pair seen apart would have kept sign 3 out.
+    cams = [(0, -30), (0, -20), (0, -10)]
+    t = [make_track(cams, (3, 0), track_id=k, first_detection_id=10 * k) for k in (1, 2, 3)]
+    for k, (top, times) in enumerate(((100, 1.0), (130, 1.5), (160, 2.0))):
+        t[k][["y1", "y2"]] = np.float32([top, top + 20])
+        t[k]["forward_m"] = t[0]["forward_m"] * times
+    tracks = pd.concat(t, ignore_index=True)
+    signs = _signs(tracks, {1: (3, 0), 2: (3, 0.3), 3: (3, 0.6)})
+    params = InventoryParams(post_radius_m=1.5, post_range_gap=0.5, post_max_against=0.0)
+    post, slot = group_posts(tracks, signs, params)
+    assert post.tolist() == [0, 0, 0]
+    assert slot.tolist() == [0, 1, 2]
 
 
 def test_the_signs_of_one_post_share_its_position():
