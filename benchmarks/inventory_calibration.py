@@ -14,8 +14,8 @@ true positives:
 - ``label_near_px`` (the label vote's nearness scale; 0: no nearness), by TP label accuracy;
 - ``facing_model``, by the median facing error;
 - ``post_radius_m``, ``post_min_overlap`` and ``post_max_against`` together, then
-  ``post_range_gap``, then ``post_max_drift`` (ties: off, then the widest), by the post
-  grouping accuracy;
+  ``post_range_gap``, then ``post_max_drift`` (each: ties to off, then to the widest), by
+  the post grouping accuracy;
 - ``gps_sigma_m`` and ``ellipse_scale`` (the covariance is ``k (own + g^2 I)``): the GPS share
   ``k g^2`` is held at the camera's own GPS error on the worlds (the mean square, per axis, of
   the recorded-minus-true camera offset averaged over the frames that boxed each truth sign,
@@ -186,13 +186,12 @@ def main(argv: list[str] | None = None) -> int:
     for gap in POST_RANGE_GAPS:
         gaps[gap] = score(replace(chosen, post_range_gap=gap))["post_grouping_accuracy"]
         print(f"post_range_gap {gap:.2f}: grouping {_f(gaps[gap])}")
-    chosen = replace(chosen, post_range_gap=max(POST_RANGE_GAPS, key=lambda g: (gaps[g], -g)))
+    chosen = replace(chosen, post_range_gap=best_cut(gaps))
     drifts = {}
     for dr in POST_DRIFTS:
         drifts[dr] = score(replace(chosen, post_max_drift=dr))["post_grouping_accuracy"]
         print(f"post_max_drift {dr:.2f}: grouping {_f(drifts[dr])}")
-    # ties: off, then the widest (the one that refuses the fewest joins)
-    chosen = replace(chosen, post_max_drift=max(POST_DRIFTS, key=lambda d: (drifts[d], d == 0, d)))
+    chosen = replace(chosen, post_max_drift=best_cut(drifts))
     figures["post_grouping_accuracy"] = drifts[chosen.post_max_drift]
     chosen = replace(chosen, **_ellipse(worlds, chosen, figures))
     final = score(chosen)
@@ -220,6 +219,12 @@ def main(argv: list[str] | None = None) -> int:
         write_header(path, "inventory", {"params": asdict(chosen)}, provenance)
         print(f"wrote {path}")
     return 0
+
+
+def best_cut(scores: dict[float, float | None]) -> float:
+    """The limit of a check (0: off) with the best score; ties to off, then to the widest
+    limit, the one that refuses the fewest joins. A missing score (None) ranks last."""
+    return max(scores, key=lambda c: (scores[c] is not None, scores[c] or 0.0, c == 0, c))
 
 
 def gps_share(offsets: pd.DataFrame) -> float:

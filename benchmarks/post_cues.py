@@ -30,14 +30,17 @@ DRIFTS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4)
 def post_pairs(
     annotations: pd.DataFrame, signs: pd.DataFrame, radius_m: float, min_overlap: float
 ) -> pd.DataFrame:
-    """One row per pair of boxed signs of one segment within ``radius_m`` that shared a frame:
+    """One row per pair of boxed signs of one segment (and survey year, where the annotations
+    have one) within ``radius_m`` that shared a frame:
     ``sign_a``, ``sign_b``, ``distance_m`` (true), ``same_post`` (truth), ``linked``
     (:func:`on_one_post` on the true boxes) and ``drift`` (:func:`size_drift` over the shared
     frames where the boxes are stacked or side by side, as ``on_one_post`` measures it)."""
     cols = ["frame", "x1", "y1", "x2", "y2"]
     rows = []
     truth = signs.set_index("sign_id")
-    for seg, g in annotations.groupby("segment", sort=True):
+    keys = ["segment", "year"] if "year" in annotations.columns else ["segment"]
+    for key, g in annotations.groupby(keys, sort=True):  # a survey's frames of one segment
+        seg = key[0]
         boxes = {
             k: b.drop_duplicates("frame")[cols].set_index("frame") for k, b in g.groupby("sign_id")
         }

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.inventory_calibration import choose_ellipse, gps_share
+from benchmarks.inventory_calibration import best_cut, choose_ellipse, gps_share
 from signhunter.evaluate.inventory import CHI2_2
 
 CHI = CHI2_2[90]  # -2 ln 0.1: a d^2 of CHI lies on the 90 % ellipse
@@ -44,3 +44,10 @@ def test_worlds_inside_the_band_tie_to_the_target_nearest_0_9():
     chosen, rows = choose_ellipse({1.0: [a, b]}, share=1.0, targets=(0.5, 0.9), band=(0.75, 1.0))
     assert [r["inside"] for r in rows] == [2, 2]
     assert chosen["target"] == 0.9
+
+
+def test_a_checks_limit_ties_to_off_then_to_the_widest():
+    assert best_cut({0.0: 0.80, 0.25: 0.85, 0.5: 0.83}) == 0.25
+    assert best_cut({0.0: 0.85, 0.25: 0.85, 0.5: 0.85}) == 0.0  # off wins a tie
+    assert best_cut({0.0: 0.80, 0.25: 0.85, 0.5: 0.85}) == 0.5  # then the widest
+    assert best_cut({0.0: None, 0.25: 0.10}) == 0.25  # no score ranks last

@@ -98,3 +98,19 @@ def test_the_drift_is_measured_over_the_stacked_frames_and_unstacked_pairs_are_n
     table = drift_table(pairs, drifts=(0.0, 0.1))
     assert table["kept_apart"].tolist() == [0, 0]
     assert table["split"].tolist() == [0, 0]
+
+
+def test_signs_of_two_surveys_are_not_paired_though_their_frames_share_numbers():
+    # k (first survey) over l (second survey) in frames 0 and 1 of one segment: one place, but
+    # never in one picture; m over k in the first survey is a pair
+    ann = pd.concat(
+        [
+            _boxes("k", [20, 40], 500, 300).assign(year=1),
+            _boxes("l", [10, 20], 500, 400).assign(year=2),
+            _boxes("m", [10, 20], 500, 200).assign(year=1),
+        ],
+        ignore_index=True,
+    )
+    signs = pd.DataFrame({"sign_id": ["k", "l", "m"], "lat": 0.0, "lon": 0.0, "post_id": [0, 1, 0]})
+    pairs = post_pairs(ann, signs, radius_m=15.0, min_overlap=0.7)
+    assert pairs[["sign_a", "sign_b"]].values.tolist() == [["k", "m"]]
