@@ -14,8 +14,8 @@ true positives:
 - ``label_near_px`` (the label vote's nearness scale; 0: no nearness), by TP label accuracy;
 - ``facing_model``, by the median facing error;
 - ``post_radius_m``, ``post_min_overlap`` and ``post_max_against`` together, then
-  ``post_range_gap``, then ``post_max_drift`` (each: ties to off, then to the widest), by
-  the post grouping accuracy;
+  ``post_range_gap``, then ``post_max_drift``, then ``post_min_shared`` (each: ties to off,
+  then to the limit that refuses the fewest joins), by the post grouping accuracy;
 - ``gps_sigma_m`` and ``ellipse_scale`` (the covariance is ``k (own + g^2 I)``): the GPS share
   ``k g^2`` is held at the camera's own GPS error on the worlds (the mean square, per axis, of
   the recorded-minus-true camera offset averaged over the frames that boxed each truth sign,
@@ -63,6 +63,7 @@ POST_OVERLAPS = (0.3, 0.5, 0.7)
 POST_RANGE_GAPS = (0.0, 0.25, 0.35, 0.5, 0.75)
 POST_AGAINST = (1.0, 0.67, 0.5, 0.34, 0.0)
 POST_DRIFTS = (0.0, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
+POST_SHARED = (0.0, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0)
 GPS_SIGMAS = tuple(np.arange(2.0, 8.01, 0.25).round(2).tolist())
 ELLIPSE_TARGETS = (0.88, 0.89, 0.9, 0.91, 0.92, 0.93, 0.94, 0.95)
 ELLIPSE_BAND = (0.85, 0.95)  # issue 13: a world's 90 % ellipse coverage
@@ -192,7 +193,12 @@ def main(argv: list[str] | None = None) -> int:
         drifts[dr] = score(replace(chosen, post_max_drift=dr))["post_grouping_accuracy"]
         print(f"post_max_drift {dr:.2f}: grouping {_f(drifts[dr])}")
     chosen = replace(chosen, post_max_drift=best_cut(drifts))
-    figures["post_grouping_accuracy"] = drifts[chosen.post_max_drift]
+    shared = {}
+    for sh in POST_SHARED:
+        shared[sh] = score(replace(chosen, post_min_shared=sh))["post_grouping_accuracy"]
+        print(f"post_min_shared {sh:.2f}: grouping {_f(shared[sh])}")
+    chosen = replace(chosen, post_min_shared=best_cut(shared, least=True))
+    figures["post_grouping_accuracy"] = shared[chosen.post_min_shared]
     chosen = replace(chosen, **_ellipse(worlds, chosen, figures))
     final = score(chosen)
     keys = ("ellipse_coverage_50", "ellipse_coverage_90", "side_accuracy", "label_accuracy")
@@ -221,10 +227,12 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def best_cut(scores: dict[float, float | None]) -> float:
+def best_cut(scores: dict[float, float | None], least: bool = False) -> float:
     """The limit of a check (0: off) with the best score; ties to off, then to the widest
-    limit, the one that refuses the fewest joins. A missing score (None) ranks last."""
-    return max(scores, key=lambda c: (scores[c] is not None, scores[c] or 0.0, c == 0, c))
+    limit, the one that refuses the fewest joins: the highest of a most (``least`` False), the
+    lowest of a least. A missing score (None) ranks last."""
+    sign = -1 if least else 1
+    return max(scores, key=lambda c: (scores[c] is not None, scores[c] or 0.0, c == 0, sign * c))
 
 
 def gps_share(offsets: pd.DataFrame) -> float:

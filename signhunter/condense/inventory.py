@@ -104,6 +104,9 @@ class InventoryParams:
     post_max_against: float = 1.0
     # the most drift of two members' box-scale log ratio, near against far (0: not checked)
     post_max_drift: float = 0.0
+    # the least share of the less-seen member's frames that both were detected in (0: not
+    # checked)
+    post_min_shared: float = 0.0
 
     def __post_init__(self) -> None:
         if self.facing_model not in FACING_MODELS:
@@ -114,10 +117,9 @@ class InventoryParams:
             v = getattr(self, f.name)
             if f.name not in ("facing_model", "side_model") and not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{f.name} must be a finite number >= 0, got {v!r}")
-        if self.post_max_against > 1:
-            raise ValueError(
-                f"post_max_against must be a share in [0, 1], got {self.post_max_against!r}"
-            )
+        for name in ("post_max_against", "post_min_shared"):
+            if getattr(self, name) > 1:
+                raise ValueError(f"{name} must be a share in [0, 1], got {getattr(self, name)!r}")
 
 
 def default_inventory_path() -> Path:

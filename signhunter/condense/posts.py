@@ -7,7 +7,11 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   detected, their boxes are stacked (they overlap horizontally by at least
   ``post_min_overlap`` of the narrower box, one above the other) or side by side (they overlap
   vertically by that share of the shorter box, their centres under 2.5 widths apart: two
-  small plates mounted in a row), and
+  small plates mounted in a row),
+- they were detected together often enough: in at least ``post_min_shared`` of the frames of
+  the one detected in fewer (0: not checked). Two signs of one post stand at one range, so the
+  detector finds them in much the same frames; two posts in line from afar are each found in
+  frames of their own and line up in a few,
 - their ranges agree: in those frames, the median of ``|forward_a - forward_b| / min(forward)``
   is at most ``post_range_gap`` (0: not checked, as shipped). Two posts one behind the other
   along the road line up in the image from afar, and their ranges can tell them apart; but a
@@ -29,10 +33,10 @@ within the radius and shared a frame, those not stacked or side by side in most 
 shared frames (seen apart) may be at most
 ``post_max_against`` of them (0.34 as shipped: at most one in three; 1: any join goes
 through, the connected groups; pairs that never shared a frame count neither way, and so do
-pairs whose boxes stack but the range or the size check refused). Without it two pairs of
-boxes lined up from afar chained two posts 10.6 m apart into one (data/val2 seg_001), and
-moved their five members to one position. Within a post the slot is the
-number of members that come before a member in most of their shared frames (stacked: the box
+pairs whose boxes stack but the shared-frame, the range or the size check refused). Without
+it two pairs of boxes lined up from afar chained two posts 10.6 m apart into one (data/val2
+seg_001), and moved their five members to one position. Within a post the slot is the number
+of members that come before a member in most of their shared frames (stacked: the box
 centre higher in the image; side by side: further left), counted from 0; ties by the mean box
 centre, then by sign id. A sign alone is its own post, slot 0. ``post_id`` numbers the posts
 in the order of their first sign in the table (segment, first frame), from 0. The side-by-side
@@ -83,8 +87,9 @@ class PairVerdict(NamedTuple):
     """What the boxes of two signs say of them: ``together`` (on one post), ``apart`` (seen
     in shared frames and not stacked or side by side in most of them) and ``a_first``, in how
     many of the frames ``a`` comes first (higher, or further left) minus those where ``b``
-    does. A pair refused by the range or the size check only is neither together nor apart:
-    its boxes stack, and the check doubts that they are one post without seeing them apart."""
+    does. A pair refused by the shared-frame, the range or the size check only is neither
+    together nor apart: its boxes stack, and the check doubts that they are one post without
+    seeing them apart."""
 
     together: bool
     apart: bool
@@ -117,11 +122,14 @@ def on_one_post(
     min_overlap: float,
     range_gap: float = 0.0,
     max_drift: float = 0.0,
+    min_shared: float = 0.0,
 ) -> PairVerdict:
     """Whether boxes ``a`` and ``b`` (per frame) are stacked or side by side in most shared
-    frames (:func:`stacked_frames`) and, ``range_gap`` > 0 with a ``forward_m`` column, at
-    ranges whose median relative difference in those frames is at most ``range_gap``; and,
-    ``max_drift`` > 0, with a :func:`size_drift` over those frames of at most ``max_drift``."""
+    frames (:func:`stacked_frames`); and, ``min_shared`` > 0, detected together in at least
+    that share of the frames of the one with fewer; and, ``range_gap`` > 0 with a
+    ``forward_m`` column, at ranges whose median relative difference in those frames is at most
+    ``range_gap``; and, ``max_drift`` > 0, with a :func:`size_drift` over those frames of at
+    most ``max_drift``."""
     shared = a.index.intersection(b.index)
     if not len(shared):
         return PairVerdict(False, False, 0)
@@ -129,6 +137,8 @@ def on_one_post(
     both = column | row
     if both.sum() * 2 < len(shared):
         return PairVerdict(False, True, 0)
+    if len(shared) < min_shared * min(len(a), len(b)):
+        return PairVerdict(False, False, 0)
     a, b = a.loc[shared], b.loc[shared]
     if range_gap > 0 and "forward_m" in a.columns and "forward_m" in b.columns:
         fa, fb = a["forward_m"].to_numpy(np.float64), b["forward_m"].to_numpy(np.float64)
@@ -169,6 +179,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
                 params.post_min_overlap,
                 params.post_range_gap,
                 params.post_max_drift,
+                params.post_min_shared,
             )
             if verdict.together:
                 links.append((float(d[a, b]), i, j))

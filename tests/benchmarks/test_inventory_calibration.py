@@ -51,3 +51,6 @@ def test_a_checks_limit_ties_to_off_then_to_the_widest():
     assert best_cut({0.0: 0.85, 0.25: 0.85, 0.5: 0.85}) == 0.0  # off wins a tie
     assert best_cut({0.0: 0.80, 0.25: 0.85, 0.5: 0.85}) == 0.5  # then the widest
     assert best_cut({0.0: None, 0.25: 0.10}) == 0.25  # no score ranks last
+    # a least share refuses fewer joins the lower it is
+    assert best_cut({0.0: 0.80, 0.5: 0.85, 0.7: 0.85}, least=True) == 0.5
+    assert best_cut({0.0: 0.85, 0.5: 0.85}, least=True) == 0.0

@@ -269,6 +269,36 @@ def test_a_pair_is_together_apart_or_neither():
     assert on_one_post(a, later, 0.7) == PairVerdict(False, False, 0)
 
 
+def test_a_pair_detected_together_in_few_of_its_frames_is_not_linked():
+    # c in frames 0-4, d in frames 3-7, over it in the two they share (3 and 4): 2 shared of
+    # the 5 frames of the less-seen one (either: 5 each), a share of 0.4. At a least share of
+    # 0.5 the pair is neither together nor apart (its boxes do stack); at 0.4 or off, together.
+    # A plate e seen only in frames 3 and 4, under c: 2 of its 2 frames, together at any share.
+    c = _squares([20, 22, 24, 26, 28])
+    d = _squares([10, 11, 12, 13, 14], top=200).set_axis(pd.RangeIndex(3, 8, name="frame"))
+    e = _squares([13, 14], top=200).set_axis(pd.RangeIndex(3, 5, name="frame"))
+    assert on_one_post(c, d, 0.7, min_shared=0.5) == PairVerdict(False, False, 0)
+    for share in (0.0, 0.4):
+        assert on_one_post(c, d, 0.7, min_shared=share) == PairVerdict(True, False, 2)
+    assert on_one_post(c, e, 0.7, min_shared=1.0) == PairVerdict(True, False, 2)
+
+
+def test_posts_refuse_a_pair_seen_together_in_too_few_frames(make_track):
+    # sign 2 under sign 1, but detected in frames 2-5 against sign 1's 0-3: 2 shared of 4, a
+    # share of 0.5. A least share of 0.6 keeps them apart; 0.5 or off makes one post.
+    cams = [(0, -30), (0, -25), (0, -20), (0, -15)]
+    t = [make_track(cams, (3, 0), track_id=k, first_detection_id=10 * k) for k in (1, 2)]
+    t[1][["y1", "y2"]] = np.float32([130, 150])
+    t[1]["frame"] += 2
+    tracks = pd.concat(t, ignore_index=True)
+    signs = _signs(tracks, {1: (3, 0), 2: (3, 0.5)})
+    apart = InventoryParams(post_radius_m=1.5, post_min_shared=0.6)
+    assert group_posts(tracks, signs, apart)[0].tolist() == [0, 1]
+    for share in (0.0, 0.5):
+        params = InventoryParams(post_radius_m=1.5, post_min_shared=share)
+        assert group_posts(tracks, signs, params)[0].tolist() == [0, 0]
+
+
 def test_a_pair_the_range_check_refuses_does_not_part_its_post(make_track):
     # signs 1, 2, 3 stacked in every frame, ranges 1, 1.5 and 2 times sign 1's: at a range gap
     # of 0.5, 1-2 (0.5) and 2-3 (0.5 / 1.5) are linked and 1-3 (1.0) refused. Refused by the
@@ -367,6 +397,7 @@ def test_the_shipped_parameters_load_and_a_bad_file_is_named(tmp_path):
         ("post_max_against", -0.1, "post_max_against must be a finite number >= 0, got -0.1"),
         ("post_radius_m", float("nan"), "post_radius_m must be a finite number >= 0, got nan"),
         ("post_max_drift", -0.2, "post_max_drift must be a finite number >= 0, got -0.2"),
+        ("post_min_shared", 1.25, r"post_min_shared must be a share in \[0, 1\], got 1.25"),
     ],
 )
 def test_parameters_out_of_range_are_refused_naming_the_field(field, value, message):
