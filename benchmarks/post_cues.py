@@ -4,9 +4,10 @@ Worlds of their own seeds (9000-9007 by default; geometry only: no pixels, no de
 pair of boxed truth signs of one segment within ``--radius`` metres of each other that shared a
 frame is put to :func:`signhunter.condense.posts.on_one_post` on its true boxes: stacked or
 side by side in most shared frames (``post_min_overlap`` 0.7, the shipped one), and then to the
-size drift (:func:`signhunter.condense.posts.size_drift`). Printed: the pairs on one true post
-and on two, how many of each the stacking links, and how many of the links across two posts
-each drift limit refuses, against how many on one post it splits.
+size drift (:func:`signhunter.condense.posts.size_drift`) and the share of shared frames
+(``post_min_shared``). Printed: the pairs on one true post and on two, how many of each the
+stacking links, and how many of the links across two posts each drift limit and each least
+share refuses, against how many on one post it splits.
 
     .venv/bin/python -m benchmarks.post_cues            # about half a minute a world
 """
@@ -25,6 +26,7 @@ from signhunter.synth.generate import world_tables
 
 SEEDS = tuple(range(9000, 9008))
 DRIFTS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4)
+SHARES = (0.4, 0.5, 0.6, 0.7, 0.8)
 
 
 def post_pairs(
@@ -33,8 +35,10 @@ def post_pairs(
     """One row per pair of boxed signs of one segment (and survey year, where the annotations
     have one) within ``radius_m`` that shared a frame:
     ``sign_a``, ``sign_b``, ``distance_m`` (true), ``same_post`` (truth), ``linked``
-    (:func:`on_one_post` on the true boxes) and ``drift`` (:func:`size_drift` over the shared
-    frames where the boxes are stacked or side by side, as ``on_one_post`` measures it)."""
+    (:func:`on_one_post` on the true boxes), ``drift`` (:func:`size_drift` over the shared
+    frames where the boxes are stacked or side by side, as ``on_one_post`` measures it) and
+    ``shared_share`` (the shared frames over the frames of the less-seen one, the share
+    ``post_min_shared`` bounds)."""
     cols = ["frame", "x1", "y1", "x2", "y2"]
     rows = []
     truth = signs.set_index("sign_id")
@@ -71,11 +75,21 @@ def post_pairs(
                         "same_post": bool(post[i] == post[j]),
                         "linked": bool(linked),
                         "drift": size_drift(a.loc[shared][both], b.loc[shared][both]),
+                        "shared_share": len(shared) / min(len(a), len(b)),
                     }
                 )
     return pd.DataFrame(
         rows,
-        columns=["segment", "sign_a", "sign_b", "distance_m", "same_post", "linked", "drift"],
+        columns=[
+            "segment",
+            "sign_a",
+            "sign_b",
+            "distance_m",
+            "same_post",
+            "linked",
+            "drift",
+            "shared_share",
+        ],
     )
 
 
@@ -89,6 +103,20 @@ def drift_table(pairs: pd.DataFrame, drifts=DRIFTS) -> pd.DataFrame:
             "max_drift": list(drifts),
             "kept_apart": [int((other["drift"] > m).sum()) for m in drifts],
             "split": [int((same["drift"] > m).sum()) for m in drifts],
+        }
+    )
+
+
+def shared_table(pairs: pd.DataFrame, shares=SHARES) -> pd.DataFrame:
+    """Per least share of shared frames, of the linked pairs: those across two posts it refuses
+    (``kept_apart``) and those on one post it refuses (``split``)."""
+    linked = pairs[pairs["linked"]]
+    same, other = linked[linked["same_post"]], linked[~linked["same_post"]]
+    return pd.DataFrame(
+        {
+            "min_shared": list(shares),
+            "kept_apart": [int((other["shared_share"] < m).sum()) for m in shares],
+            "split": [int((same["shared_share"] < m).sum()) for m in shares],
         }
     )
 
@@ -119,6 +147,18 @@ def main(argv: list[str] | None = None) -> int:
     for r in drift_table(pairs).itertuples(index=False):
         print(
             f"max_drift {r.max_drift:.2f}: keeps apart {r.kept_apart} of the "
+            f"{int((~lk['same_post']).sum())} links across two posts, splits {r.split} of the "
+            f"{int(lk['same_post'].sum())} on one"
+        )
+    for same, name in ((True, "one post"), (False, "two posts")):
+        q = np.quantile(lk.loc[lk["same_post"] == same, "shared_share"], [0.0, 0.1, 0.5])
+        print(
+            f"shared share of linked pairs on {name}: min {q[0]:.3f}, 10 % {q[1]:.3f}, "
+            f"median {q[2]:.3f}"
+        )
+    for r in shared_table(pairs).itertuples(index=False):
+        print(
+            f"min_shared {r.min_shared:.2f}: keeps apart {r.kept_apart} of the "
             f"{int((~lk['same_post']).sum())} links across two posts, splits {r.split} of the "
             f"{int(lk['same_post'].sum())} on one"
         )

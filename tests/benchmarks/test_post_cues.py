@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.post_cues import drift_table, post_pairs
+from benchmarks.post_cues import drift_table, post_pairs, shared_table
 
 M_PER_DEG = 6_371_000 * np.pi / 180  # one degree of latitude on the paper's sphere
 
@@ -114,3 +114,24 @@ def test_signs_of_two_surveys_are_not_paired_though_their_frames_share_numbers()
     signs = pd.DataFrame({"sign_id": ["k", "l", "m"], "lat": 0.0, "lon": 0.0, "post_id": [0, 1, 0]})
     pairs = post_pairs(ann, signs, radius_m=15.0, min_overlap=0.7)
     assert pairs[["sign_a", "sign_b"]].values.tolist() == [["k", "m"]]
+
+
+def test_the_shared_share_counts_the_frames_of_the_less_seen_sign():
+    # p in frames 0-3, q (another post, 6 m on, stacked under p where both are boxed) in 2-5:
+    # 2 shared of 4, a share of 0.5; a least share of 0.6 refuses the link, 0.5 does not
+    ann = pd.concat(
+        [
+            _boxes("p", [20, 22, 24, 26], 500, 300),
+            _boxes("q", [10, 11, 12, 13], 500, 400).assign(frame=lambda f: f["frame"] + 2),
+        ],
+        ignore_index=True,
+    )
+    signs = pd.DataFrame(
+        {"sign_id": ["p", "q"], "lat": [0.0, 6 / M_PER_DEG], "lon": 0.0, "post_id": [0, 1]}
+    )
+    pairs = post_pairs(ann, signs, radius_m=15.0, min_overlap=0.7)
+    assert pairs["linked"].tolist() == [True]
+    assert pairs["shared_share"].tolist() == [2 / 4]
+    table = shared_table(pairs, shares=(0.5, 0.6))
+    assert table["kept_apart"].tolist() == [0, 1]
+    assert table["split"].tolist() == [0, 0]
