@@ -6,7 +6,7 @@ Each world of ``benchmarks/worlds/worlds.json`` (a name and a seed: no model was
 these seeds; the defaults are chosen on them, never on a test world) is made as a user would:
 
     signhunter synth data/NAME --segments 6 --frames 60 --seed SEED      # about 45 s
-    signhunter detect data/NAME -o runs/NAME-dets-ship.parquet           # about 35 min
+    signhunter detect data/NAME -o runs/NAME-dets-ship.parquet           # about 13 min
     signhunter track runs/NAME-dets-ship.parquet -o runs/e2e/NAME-mot-tracks.parquet
 
 The detections are the slow part on two cores. ``benchmarks/worlds/NAME-dets.parquet`` keeps

@@ -96,23 +96,30 @@ class PairVerdict(NamedTuple):
     a_first: int
 
 
+def _columns(df: pd.DataFrame, names=("x1", "y1", "x2", "y2")) -> list[np.ndarray]:
+    return [df[c].to_numpy() for c in names]
+
+
 def stacked_frames(a: pd.DataFrame, b: pd.DataFrame, min_overlap: float):
     """``(column, row)`` over the frames shared by boxes ``a`` and ``b`` (per frame, in the
     order of ``a.index.intersection(b.index)``): stacked (overlapping horizontally by at least
     ``min_overlap`` of the narrower box) and side by side (overlapping vertically by that
     share of the shorter box, centres under ``ROW_REACH`` widths apart, and not stacked)."""
     shared = a.index.intersection(b.index)
-    a, b = a.loc[shared], b.loc[shared]
-    x_overlap = np.minimum(a["x2"], b["x2"]) - np.maximum(a["x1"], b["x1"])
-    y_overlap = np.minimum(a["y2"], b["y2"]) - np.maximum(a["y1"], b["y1"])
-    wa, wb = a["x2"] - a["x1"], b["x2"] - b["x1"]
+    return _relation(_columns(a.loc[shared]), _columns(b.loc[shared]), min_overlap)
+
+
+def _relation(a: list[np.ndarray], b: list[np.ndarray], min_overlap: float):
+    """:func:`stacked_frames` on the shared frames' ``[x1, y1, x2, y2]`` arrays."""
+    (ax1, ay1, ax2, ay2), (bx1, by1, bx2, by2) = a, b
+    x_overlap = np.minimum(ax2, bx2) - np.maximum(ax1, bx1)
+    y_overlap = np.minimum(ay2, by2) - np.maximum(ay1, by1)
+    wa, wb = ax2 - ax1, bx2 - bx1
     narrow = np.maximum(np.minimum(wa, wb), 1e-6)
-    short = np.maximum(np.minimum(a["y2"] - a["y1"], b["y2"] - b["y1"]), 1e-6)
-    xa, xb = ((a["x1"] + a["x2"]) / 2).to_numpy(), ((b["x1"] + b["x2"]) / 2).to_numpy()
-    column = (x_overlap / narrow).to_numpy() >= min_overlap
-    row = ((y_overlap / short).to_numpy() >= min_overlap) & (
-        np.abs(xa - xb) < ROW_REACH * np.maximum(wa, wb).to_numpy()
-    )
+    short = np.maximum(np.minimum(ay2 - ay1, by2 - by1), 1e-6)
+    xa, xb = (ax1 + ax2) / 2, (bx1 + bx2) / 2
+    column = x_overlap / narrow >= min_overlap
+    row = (y_overlap / short >= min_overlap) & (np.abs(xa - xb) < ROW_REACH * np.maximum(wa, wb))
     return column, row & ~column
 
 
@@ -133,13 +140,15 @@ def on_one_post(
     shared = a.index.intersection(b.index)
     if not len(shared):
         return PairVerdict(False, False, 0)
-    column, row = stacked_frames(a, b, min_overlap)
+    n_a, n_b = len(a), len(b)
+    a, b = a.loc[shared], b.loc[shared]
+    ca, cb = _columns(a), _columns(b)
+    column, row = _relation(ca, cb, min_overlap)
     both = column | row
     if both.sum() * 2 < len(shared):
         return PairVerdict(False, True, 0)
-    if len(shared) < min_shared * min(len(a), len(b)):
+    if len(shared) < min_shared * min(n_a, n_b):
         return PairVerdict(False, False, 0)
-    a, b = a.loc[shared], b.loc[shared]
     if range_gap > 0 and "forward_m" in a.columns and "forward_m" in b.columns:
         fa, fb = a["forward_m"].to_numpy(np.float64), b["forward_m"].to_numpy(np.float64)
         rel = np.abs(fa - fb)[both] / np.maximum(np.minimum(fa, fb)[both], 1.0)
@@ -147,8 +156,8 @@ def on_one_post(
             return PairVerdict(False, False, 0)
     if max_drift > 0 and size_drift(a[both], b[both]) > max_drift:
         return PairVerdict(False, False, 0)
-    xa, xb = ((a["x1"] + a["x2"]) / 2).to_numpy(), ((b["x1"] + b["x2"]) / 2).to_numpy()
-    ya, yb = ((a["y1"] + a["y2"]) / 2).to_numpy(), ((b["y1"] + b["y2"]) / 2).to_numpy()
+    xa, xb = (ca[0] + ca[2]) / 2, (cb[0] + cb[2]) / 2
+    ya, yb = (ca[1] + ca[3]) / 2, (cb[1] + cb[3]) / 2
     first = (column & (ya < yb)) | (row & (xa < xb))
     second = (column & (ya > yb)) | (row & (xa > xb))
     return PairVerdict(True, False, int(first.sum() - second.sum()))
