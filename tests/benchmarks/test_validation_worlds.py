@@ -204,3 +204,15 @@ def test_the_command_names_a_wrong_world_folder_and_exits_non_zero(tmp_path, ran
     with pytest.raises(SystemExit):
         vw.main(["val9"])
     assert "unknown world(s) val9; expected one of val, val2" in capsys.readouterr().err
+
+
+def test_every_validation_world_has_the_shipped_detectors_detections_stored():
+    # the defaults are chosen on these tables: a new detector must store its own (--store)
+    from signhunter.detect.weights import model_fingerprint
+
+    fingerprint = model_fingerprint()
+    for name, world in read_worlds().items():
+        path, why = stored_detections(name, vw.STORE, fingerprint)
+        assert why == "stored", why
+        meta = read_table(path, "detections").attrs["signhunter"]
+        assert sorted(meta["segments"]) == [f"seg_{k:03d}" for k in range(world["segments"])]
