@@ -9,9 +9,10 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   vertically by that share of the shorter box, their centres under 2.5 widths apart: two
   small plates mounted in a row),
 - they were detected together often enough: in at least ``post_min_shared`` of the frames of
-  the one detected in fewer (0: not checked). Two signs of one post stand at one range, so the
-  detector finds them in much the same frames; two posts in line from afar are each found in
-  frames of their own and line up in a few,
+  the one detected in fewer (0.4 as shipped; 0: not checked). Two signs of one post stand at
+  one range, so the detector finds them in much the same frames; two posts in line from afar
+  are each found in frames of their own and line up in a few. On the true boxes 0.4 refuses
+  nothing; on data/val-val6 it gained one TP of 688 over off (0.6: six fewer),
 - their ranges agree: in those frames, the median of ``|forward_a - forward_b| / min(forward)``
   is at most ``post_range_gap`` (0: not checked, as shipped). Two posts one behind the other
   along the road line up in the image from afar, and their ranges can tell them apart; but a
@@ -41,7 +42,8 @@ centre higher in the image; side by side: further left), counted from 0; ties by
 centre, then by sign id. A sign alone is its own post, slot 0. ``post_id`` numbers the posts
 in the order of their first sign in the table (segment, first frame), from 0. The side-by-side
 relation and the left-first order were chosen on data/val and data/val2, the share of pairs
-seen apart and the range check (off as shipped) on data/val-val6 (docs/results.md).
+seen apart, the range and size checks (off as shipped) and the share of shared frames on
+data/val-val6 (docs/results.md).
 """
 
 from __future__ import annotations
