@@ -183,22 +183,18 @@ def main(argv: list[str] | None = None) -> int:
     chosen = replace(
         chosen, post_radius_m=best[0], post_min_overlap=best[1], post_max_against=best[2]
     )
-    gaps = {}
-    for gap in POST_RANGE_GAPS:
-        gaps[gap] = score(replace(chosen, post_range_gap=gap))["post_grouping_accuracy"]
-        print(f"post_range_gap {gap:.2f}: grouping {_f(gaps[gap])}")
-    chosen = replace(chosen, post_range_gap=best_cut(gaps))
-    drifts = {}
-    for dr in POST_DRIFTS:
-        drifts[dr] = score(replace(chosen, post_max_drift=dr))["post_grouping_accuracy"]
-        print(f"post_max_drift {dr:.2f}: grouping {_f(drifts[dr])}")
-    chosen = replace(chosen, post_max_drift=best_cut(drifts))
-    shared = {}
-    for sh in POST_SHARED:
-        shared[sh] = score(replace(chosen, post_min_shared=sh))["post_grouping_accuracy"]
-        print(f"post_min_shared {sh:.2f}: grouping {_f(shared[sh])}")
-    chosen = replace(chosen, post_min_shared=best_cut(shared, least=True))
-    figures["post_grouping_accuracy"] = shared[chosen.post_min_shared]
+    # the optional checks, one after another, each at the best of its grid
+    for name, grid, least in (
+        ("post_range_gap", POST_RANGE_GAPS, False),
+        ("post_max_drift", POST_DRIFTS, False),
+        ("post_min_shared", POST_SHARED, True),
+    ):
+        cuts = {}
+        for c in grid:
+            cuts[c] = score(replace(chosen, **{name: c}))["post_grouping_accuracy"]
+            print(f"{name} {c:.2f}: grouping {_f(cuts[c])}")
+        chosen = replace(chosen, **{name: best_cut(cuts, least=least)})
+        figures["post_grouping_accuracy"] = cuts[getattr(chosen, name)]
     chosen = replace(chosen, **_ellipse(worlds, chosen, figures))
     final = score(chosen)
     keys = ("ellipse_coverage_50", "ellipse_coverage_90", "side_accuracy", "label_accuracy")

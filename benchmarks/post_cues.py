@@ -93,32 +93,29 @@ def post_pairs(
     )
 
 
-def drift_table(pairs: pd.DataFrame, drifts=DRIFTS) -> pd.DataFrame:
-    """Per drift limit, of the linked pairs: those across two posts it refuses (``kept_apart``)
-    and those on one post it refuses (``split``)."""
+def refusal_table(pairs: pd.DataFrame, cue: str, limits, refused) -> pd.DataFrame:
+    """Per limit of a cue (a column of ``pairs``), of the linked pairs: those across two posts
+    it refuses (``kept_apart``) and those on one post it refuses (``split``); ``refused(values,
+    limit)`` says which."""
     linked = pairs[pairs["linked"]]
     same, other = linked[linked["same_post"]], linked[~linked["same_post"]]
     return pd.DataFrame(
         {
-            "max_drift": list(drifts),
-            "kept_apart": [int((other["drift"] > m).sum()) for m in drifts],
-            "split": [int((same["drift"] > m).sum()) for m in drifts],
+            "limit": list(limits),
+            "kept_apart": [int(refused(other[cue], m).sum()) for m in limits],
+            "split": [int(refused(same[cue], m).sum()) for m in limits],
         }
     )
+
+
+def drift_table(pairs: pd.DataFrame, drifts=DRIFTS) -> pd.DataFrame:
+    """:func:`refusal_table` of the size drift: a most, refusing a drift above it."""
+    return refusal_table(pairs, "drift", drifts, lambda v, m: v > m)
 
 
 def shared_table(pairs: pd.DataFrame, shares=SHARES) -> pd.DataFrame:
-    """Per least share of shared frames, of the linked pairs: those across two posts it refuses
-    (``kept_apart``) and those on one post it refuses (``split``)."""
-    linked = pairs[pairs["linked"]]
-    same, other = linked[linked["same_post"]], linked[~linked["same_post"]]
-    return pd.DataFrame(
-        {
-            "min_shared": list(shares),
-            "kept_apart": [int((other["shared_share"] < m).sum()) for m in shares],
-            "split": [int((same["shared_share"] < m).sum()) for m in shares],
-        }
-    )
+    """:func:`refusal_table` of the share of shared frames: a least, refusing one below it."""
+    return refusal_table(pairs, "shared_share", shares, lambda v, m: v < m)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -139,29 +136,22 @@ def main(argv: list[str] | None = None) -> int:
         p = pairs[pairs["same_post"] == same]
         print(f"pairs on {name}: {len(p)}, linked by the stacking {int(p['linked'].sum())}")
     lk = pairs[pairs["linked"]]
-    for same, name in ((True, "one post"), (False, "two posts")):
-        q = np.quantile(lk.loc[lk["same_post"] == same, "drift"], [0.5, 0.9, 1.0])
-        print(
-            f"drift of linked pairs on {name}: median {q[0]:.3f}, 90 % {q[1]:.3f}, max {q[2]:.3f}"
-        )
-    for r in drift_table(pairs).itertuples(index=False):
-        print(
-            f"max_drift {r.max_drift:.2f}: keeps apart {r.kept_apart} of the "
-            f"{int((~lk['same_post']).sum())} links across two posts, splits {r.split} of the "
-            f"{int(lk['same_post'].sum())} on one"
-        )
-    for same, name in ((True, "one post"), (False, "two posts")):
-        q = np.quantile(lk.loc[lk["same_post"] == same, "shared_share"], [0.0, 0.1, 0.5])
-        print(
-            f"shared share of linked pairs on {name}: min {q[0]:.3f}, 10 % {q[1]:.3f}, "
-            f"median {q[2]:.3f}"
-        )
-    for r in shared_table(pairs).itertuples(index=False):
-        print(
-            f"min_shared {r.min_shared:.2f}: keeps apart {r.kept_apart} of the "
-            f"{int((~lk['same_post']).sum())} links across two posts, splits {r.split} of the "
-            f"{int(lk['same_post'].sum())} on one"
-        )
+    n_same, n_other = int(lk["same_post"].sum()), int((~lk["same_post"]).sum())
+    for cue, quantiles, name, table in (
+        ("drift", (0.5, 0.9, 1.0), "max_drift", drift_table(pairs)),
+        ("shared_share", (0.0, 0.1, 0.5), "min_shared", shared_table(pairs)),
+    ):
+        for same, where in ((True, "one post"), (False, "two posts")):
+            q = np.quantile(lk.loc[lk["same_post"] == same, cue], quantiles)
+            print(
+                f"{cue} of linked pairs on {where}: "
+                + ", ".join(f"{int(p * 100)} % {v:.3f}" for p, v in zip(quantiles, q, strict=True))
+            )
+        for r in table.itertuples(index=False):
+            print(
+                f"{name} {r.limit:.2f}: keeps apart {r.kept_apart} of the {n_other} links across "
+                f"two posts, splits {r.split} of the {n_same} on one"
+            )
     return 0
 
 

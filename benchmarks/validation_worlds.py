@@ -32,6 +32,7 @@ from pathlib import Path
 
 from signhunter.detect.config import DetectConfig
 from signhunter.detect.weights import model_fingerprint
+from signhunter.errors import SignhunterError
 from signhunter.tables import read_table, write_table
 
 STORE = Path(__file__).parent / "worlds"
@@ -190,8 +191,13 @@ def main(argv: list[str] | None = None) -> int:
             done[name] = make_world(
                 worlds[name], args.data, args.runs, STORE, fingerprint, args.store
             )
-        except WorldError as e:
+        except (WorldError, SignhunterError) as e:  # a world folder or a table not as expected
             print(f"error: {e}", file=sys.stderr)
+            return 1
+        except subprocess.CalledProcessError as e:  # signhunter printed its own error
+            print(
+                f"error: {name}: signhunter {e.cmd[3]} exited with {e.returncode}", file=sys.stderr
+            )
             return 1
     print("; ".join(f"{n}: detections {s}" for n, s in done.items()))
     return 0

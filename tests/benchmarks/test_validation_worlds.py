@@ -216,3 +216,21 @@ def test_every_validation_world_has_the_shipped_detectors_detections_stored():
         assert why == "stored", why
         meta = read_table(path, "detections").attrs["signhunter"]
         assert sorted(meta["segments"]) == [f"seg_{k:03d}" for k in range(world["segments"])]
+
+
+def test_a_corrupt_stored_table_is_named_in_one_line(tmp_path, ran, capsys, monkeypatch):
+    calls, _ = ran
+    store = tmp_path / "store"
+    store.mkdir()
+    (store / "val-dets.parquet").write_bytes(b"not parquet")
+    monkeypatch.setattr(vw, "STORE", store)
+    data = tmp_path / "data"
+    (data / "val").mkdir(parents=True)
+    (data / "val" / "synth.json").write_text(
+        json.dumps({"config": {"seed": 3000, "segments": 6, "frames": 60}})
+    )
+    assert vw.main(["val", "--data", str(data), "--runs", str(tmp_path / "runs")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {store / 'val-dets.parquet'}: not a readable Parquet file")
+    assert err.count("\n") == 1
+    assert calls == []
