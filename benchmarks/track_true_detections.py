@@ -2,7 +2,8 @@
 
     .venv/bin/python -m benchmarks.track_true_detections DETECTIONS.parquet SURVEY_DIR
         [--method learned --method geometric ...] [--max-gap 2] [--no-assemblies]
-        [--stitch-radius 0] [--motion-weight 0] [--motion-support 3] [--out report.json]
+        [--stitch-radius 0] [--motion-weight 0] [--motion-support 3] [--no-parallax-gate]
+        [--out report.json]
 
 The detections table (e.g. ``signhunter detect SURVEY_DIR -o d.parquet``) is cut to the rows that
 match an annotation of their frame (IoU >= 0.5, one-to-one, :func:`truth_sign_ids`), and the
@@ -55,6 +56,9 @@ def main(argv=None):
         "--motion-weight", type=float, default=None, help="0: the image's motion not used"
     )
     p.add_argument("--motion-support", type=int, default=None, help="default: the tracker's")
+    p.add_argument(
+        "--no-parallax-gate", action="store_true", help="pairs a still sign cannot show allowed"
+    )
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", type=Path)
     a = p.parse_args(argv)
@@ -81,6 +85,7 @@ def main(argv=None):
             "stitch_radius": a.stitch_radius,
             "motion_weight": a.motion_weight,
             "motion_support": a.motion_support,
+            "parallax_gate": not a.no_parallax_gate,
         },
         "detections": str(a.detections),
         "survey": str(a.survey),
@@ -98,6 +103,8 @@ def main(argv=None):
             cfg = replace(cfg, motion_weight=a.motion_weight)
         if a.motion_support is not None:
             cfg = replace(cfg, motion_support=a.motion_support)
+        if a.no_parallax_gate:
+            cfg = replace(cfg, parallax_gate=False)
         start = time.perf_counter()
         out = track(dets, cfg, load).table
         seconds = time.perf_counter() - start

@@ -3,9 +3,10 @@
     .venv/bin/python -m benchmarks.validation_worlds [NAME ...] [--store]
 
 Each world of ``benchmarks/worlds/worlds.json`` (a name and a seed: no model was trained on
-these seeds; the defaults are chosen on them, never on a test world) is made as a user would:
+these seeds; the defaults are chosen on them, never on a test world; an ``environment`` where
+it is not ``mixed``) is made as a user would:
 
-    signhunter synth data/NAME --segments 6 --frames 60 --seed SEED      # about 45 s
+    signhunter synth data/NAME --segments 6 --frames 60 --seed SEED [--environment ENV]  # 45 s
     signhunter detect data/NAME -o runs/NAME-dets-ship.parquet           # about 13 min
     signhunter track runs/NAME-dets-ship.parquet -o runs/e2e/NAME-mot-tracks.parquet
 
@@ -40,14 +41,23 @@ WORLDS_FILE = STORE / "worlds.json"
 FLOAT_RUNTIMES = ("torch", "openvino", "onnx")  # the same boxes within 4e-4 px (benchmarks.md)
 
 
+WORLD_KEYS = {"seed": None, "segments": None, "frames": None, "environment": "mixed"}
+"""What a world's ``synth.json`` must agree on, with the value an unnamed key stands for."""
+
+
 class WorldError(Exception):
     """A world folder or a table that is not what the worlds file says."""
 
 
 def read_worlds(path: Path = WORLDS_FILE) -> dict[str, dict]:
-    """``name -> {"seed": int, "segments": int, "frames": int}`` from the worlds file."""
+    """``name -> {"seed": int, "segments": int, "frames": int[, "environment": str]}`` from
+    the worlds file."""
     worlds = json.loads(Path(path).read_text())["worlds"]
     return {w["name"]: w for w in worlds}
+
+
+def _value(record: dict, key: str):
+    return record.get(key, WORLD_KEYS[key])
 
 
 def shipped_settings() -> dict:
@@ -97,19 +107,29 @@ def stored_detections(name: str, store: Path, fingerprint: str) -> tuple[Path | 
 
 
 def check_world_folder(world: dict, folder: Path) -> None:
-    """Raise :class:`WorldError` unless ``folder/synth.json`` names ``world``'s seed, segments
-    and frames."""
+    """Raise :class:`WorldError` unless ``folder/synth.json`` names ``world``'s seed, segments,
+    frames and environment."""
     path = folder / "synth.json"
     try:
         config = json.loads(path.read_text())["config"]
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise WorldError(f"{path}: not a synth world's record ({e})") from e
-    for key in ("seed", "segments", "frames"):
-        if config.get(key) != world[key]:
+    for key in WORLD_KEYS:
+        if _value(config, key) != _value(world, key):
             raise WorldError(
-                f"{path}: {key} {config.get(key)!r}, but world {world['name']} has {world[key]!r}"
+                f"{path}: {key} {_value(config, key)!r}, but world {world['name']} has "
+                f"{_value(world, key)!r}"
                 f" (move the folder away to make the world)"
             )
+
+
+def synth_args(world: dict) -> list[str]:
+    """``signhunter synth``'s options that make ``world`` (after the folder)."""
+    args = ["--segments", str(world["segments"]), "--frames", str(world["frames"])]
+    args += ["--seed", str(world["seed"])]
+    if _value(world, "environment") != WORLD_KEYS["environment"]:
+        args += ["--environment", world["environment"]]
+    return args
 
 
 def repoint(src: Path, dest: Path, folder: Path) -> None:
@@ -140,8 +160,7 @@ def make_world(
     if folder.is_dir():
         check_world_folder(world, folder)
     else:
-        size = ("--segments", str(world["segments"]), "--frames", str(world["frames"]))
-        _run("synth", str(folder), *size, "--seed", str(world["seed"]))
+        _run("synth", str(folder), *synth_args(world))
     runs.mkdir(parents=True, exist_ok=True)
     source = "kept"
     if not dets.is_file():

@@ -27,7 +27,13 @@ class InputError(SignhunterError):
 
 
 class SchemaError(SignhunterError):
-    """A table whose columns or types are not what the stage expects."""
+    """A table whose columns or types are not what the stage expects; ``found_kind`` the kind
+    of table the file says it is, where that is another (a command can then name the one that
+    reads it)."""
+
+    def __init__(self, message: str, path: str | Path | None = None, found_kind: str | None = None):
+        super().__init__(message, path)
+        self.found_kind = found_kind
 
 
 class ModelError(SignhunterError):

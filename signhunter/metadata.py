@@ -55,6 +55,7 @@ def track_metadata(upstream: dict | None, config) -> dict:
             "stitch_gap": config.stitch_gap,
             "motion_weight": config.motion_weight,
             "motion_support": config.motion_support,
+            "parallax_gate": config.parallax_gate,
             "model": config.model_dir,
         },
     )

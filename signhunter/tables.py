@@ -103,6 +103,7 @@ def conform(table: pa.Table, kind: str | TableSchema, source: str = "<table>") -
             f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
             f"of the {schema.name!r} table{hint}",
             source,
+            found_kind=other if hint else None,
         )
     arrays, fields = [], []
     for col in schema.columns:

@@ -53,7 +53,7 @@ def evaluate_command(
     least total Haversine distance. Reports TP/FP/FN, precision, recall, F1 and the GPS error
     of the TPs, overall, per class and per segment.
     """
-    from signhunter.errors import InputError, output_error
+    from signhunter.errors import InputError, SchemaError, output_error
     from signhunter.evaluate.inventory import truth_inventory_of
     from signhunter.evaluate.metrics import metrics_json
     from signhunter.evaluate.stage import evaluate
@@ -65,10 +65,17 @@ def evaluate_command(
     if output is not None and output.exists() and not output.is_dir():
         raise InputError("exists and is not a folder (-o takes a folder)", output)
     console = stderr_console()
+    source = "<stdin>" if signs == "-" else signs
+    try:
+        pred = read_table(signs, "signs")
+    except SchemaError as err:
+        if err.found_kind != "changes":
+            raise
+        raise SchemaError(
+            "is a 'changes' table; score it with signhunter evaluate-changes", err.path
+        ) from None
     annotations, truth_segments, problems = load_truth(truth)
     inventory = truth_inventory_of([truth])
-    source = "<stdin>" if signs == "-" else signs
-    pred = read_table(signs, "signs")
     result = evaluate(
         pred, annotations, config, truth_segments, source=source, truth_inventory=inventory
     )

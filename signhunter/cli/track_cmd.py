@@ -62,6 +62,12 @@ def register(app: typer.Typer) -> None:
             "--motion-support",
             help="Fewest boxes that must agree on the image's motion before it is used.",
         ),
+        parallax_gate: bool = typer.Option(
+            _D.parallax_gate,
+            "--parallax-gate/--no-parallax-gate",
+            help="Refuse a pair whose change of direction a sign standing still cannot show "
+            "from the two camera positions.",
+        ),
     ):
         """Join detections of the same sign across frames (similarity network + Hungarian)."""
         from signhunter.tables import read_table, resolve_output
@@ -78,6 +84,7 @@ def register(app: typer.Typer) -> None:
             stitch_gap=stitch_gap,
             motion_weight=motion_weight,
             motion_support=motion_support,
+            parallax_gate=parallax_gate,
             model_dir=None if model is None else str(model),
         )
         df = read_table(detections, "detections")

@@ -34,6 +34,11 @@ class TrackConfig:
     (:mod:`signhunter.track.motion`; beyond the paper; a weight of 0 turns it off). Chosen
     on data/val, val2, val3 and val4 (docs/results.md, "The image's own motion in the
     tracker").
+    ``parallax_gate``: refuse a pair whose change of azimuth a sign standing still cannot
+    show from the two camera positions, within ``parallax_slack_m`` of GPS step,
+    ``parallax_range_factor`` of the farther range and ``parallax_tolerance_deg``
+    (:mod:`signhunter.track.parallax`; beyond the paper). Read off the validation worlds'
+    truth (docs/results.md, "The parallax gate").
     """
 
     method: str = "learned"
@@ -46,6 +51,10 @@ class TrackConfig:
     stitch_gap: int = 10
     motion_weight: float = 1.0
     motion_support: int = 3
+    parallax_gate: bool = True
+    parallax_slack_m: float = 2.0
+    parallax_range_factor: float = 0.5
+    parallax_tolerance_deg: float = 3.0
     geometric_scale_m: float = 25.0  # geometric baseline: distance that costs 1 on its own
     image_width: int = 1920  # box normalisation when the table has no width/height columns
     image_height: int = 1080
@@ -68,6 +77,16 @@ class TrackConfig:
             raise ConfigError(
                 f"motion_support must be >= 2 (one box agrees with any translation), "
                 f"got {self.motion_support}"
+            )
+        if not self.parallax_slack_m >= 0:
+            raise ConfigError(f"parallax_slack_m must be >= 0, got {self.parallax_slack_m}")
+        if not 0 < self.parallax_range_factor <= 1:
+            raise ConfigError(
+                f"parallax_range_factor must be in (0, 1], got {self.parallax_range_factor}"
+            )
+        if not self.parallax_tolerance_deg >= 0:
+            raise ConfigError(
+                f"parallax_tolerance_deg must be >= 0, got {self.parallax_tolerance_deg}"
             )
         if self.geometric_scale_m <= 0:
             raise ConfigError(f"geometric_scale_m must be > 0, got {self.geometric_scale_m}")

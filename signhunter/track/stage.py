@@ -11,9 +11,11 @@ detections, the network having been trained on pairs up to ``max_gap + 1`` frame
 never joined: they split. Unpaired detections start new tracks. With ``max_gap = 0`` this is
 exactly the paper's consecutive-frame tracker.
 
-Beyond the paper, three steps resolve what a pairwise cost cannot (docs/tracker.md): before
+Beyond the paper, four steps resolve what a pairwise cost cannot (docs/tracker.md): before
 each frame's pairing a pair's cost is lowered where the tail's box, moved by the image's own
-motion since its frame, lands on the detection (:mod:`signhunter.track.motion`); after the
+motion since its frame, lands on the detection (:mod:`signhunter.track.motion`), and a pair
+whose change of direction a sign standing still cannot show from the two camera positions is
+refused (:mod:`signhunter.track.parallax`); after the
 pairing the members of one assembly are re-dealt so that the plates of a post keep the order
 they stood in (:mod:`signhunter.track.assembly`); and after a segment's frames its pieces of
 one sign are stitched (:mod:`signhunter.track.stitch`).
@@ -44,6 +46,7 @@ from signhunter.track.config import TrackConfig
 from signhunter.track.features import det_arrays
 from signhunter.track.images import image_loader, with_image_sizes
 from signhunter.track.motion import with_motion
+from signhunter.track.parallax import with_parallax
 from signhunter.track.stitch import stitch_pieces
 from signhunter.track.trackers import SegmentContext, Tracker, get_tracker
 
@@ -247,6 +250,15 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
             )
             missed = f - np.asarray(live_frame) - 1
             cost = cost + config.gap_penalty * missed[:, None]
+            if config.parallax_gate:
+                cost = with_parallax(
+                    cost,
+                    dets.take(live_tail),
+                    dets.take(cur),
+                    config.parallax_slack_m,
+                    config.parallax_range_factor,
+                    config.parallax_tolerance_deg,
+                )
             rows, cols = assign(cost, config.cutoff)
             if groups is not None:
                 tails = live_id.__getitem__

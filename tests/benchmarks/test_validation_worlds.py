@@ -58,10 +58,12 @@ def _detections(n: int = 2) -> pd.DataFrame:
     )
 
 
-def test_the_shipped_worlds_file_names_six_worlds_of_distinct_seeds():
+def test_the_shipped_worlds_file_names_seven_worlds_of_distinct_seeds():
     worlds = read_worlds()
-    assert list(worlds) == ["val", "val2", "val3", "val4", "val5", "val6"]
-    assert [w["seed"] for w in worlds.values()] == [3000, 3100, 3200, 3300, 3400, 3500]
+    assert list(worlds) == ["val", "val2", "val3", "val4", "val5", "val6", "val7"]
+    assert [w["seed"] for w in worlds.values()] == [3000, 3100, 3200, 3300, 3400, 3500, 3600]
+    # six mixed worlds (highway, rural and town segments) and one of towns alone
+    assert [w.get("environment", "mixed") for w in worlds.values()] == ["mixed"] * 6 + ["town"]
 
 
 def test_stored_detections_are_used_only_when_the_shipped_detector_made_them(tmp_path):
@@ -156,6 +158,23 @@ def test_a_missing_world_is_made_with_its_seed_and_detected_where_none_is_stored
     assert calls[1] == ("detect", folder, "-o", dets)
     assert calls[2][0] == "track"
     assert not (store / "w-dets.parquet").exists()
+
+
+def test_a_world_of_one_environment_is_made_and_checked_with_it(tmp_path, ran):
+    calls, _ = ran
+    town = {**WORLD, "environment": "town"}
+    data, runs, store = tmp_path / "data", tmp_path / "runs", tmp_path / "store"
+    store.mkdir()
+    assert make_world(town, data, runs, store, SHA, keep=False) == "detected"
+    assert calls[0][-2:] == ("--environment", "town")
+    # a folder synth made as a mixed world (its record names it, or names none) is not it
+    for record in ({"environment": "mixed"}, {}):
+        (runs / "w-dets-ship.parquet").unlink()
+        folder = tmp_path / f"other-{len(record)}"
+        _world_folder(folder, **record)
+        with pytest.raises(WorldError, match="synth.json: environment 'mixed', but world w has"):
+            make_world(town, folder, runs, store, SHA, keep=False)
+        assert make_world(WORLD, folder, runs, store, SHA, keep=False) == "detected"
 
 
 def test_store_keeps_the_shipped_detectors_table_and_refuses_another(tmp_path, ran):

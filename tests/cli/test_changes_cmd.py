@@ -162,6 +162,20 @@ def test_evaluate_changes_against_a_tiny_truth(tables, tmp_path):
     assert res.exit_code == 1 and "truth/signs.parquet" in res.output
 
 
+def test_evaluate_names_the_command_that_scores_a_changes_table(tables, tmp_path):
+    old, new = tables
+    changes = tmp_path / "changes.parquet"
+    assert invoke("changes", old, new, "-o", changes).exit_code == 0
+    res = invoke("evaluate", changes, "--truth", tmp_path / "no-world")
+    assert res.exit_code == 1
+    assert res.output.strip() == (
+        f"error: {changes}: is a 'changes' table; score it with signhunter evaluate-changes"
+    )
+    # any other problem keeps its own message
+    res = invoke("evaluate", tmp_path / "nothing.parquet", "--truth", tmp_path)
+    assert res.exit_code == 1 and "no such file" in res.output
+
+
 def test_export_a_changes_table(tables, tmp_path):
     old, new = tables
     changes = tmp_path / "changes.parquet"

@@ -46,7 +46,7 @@ def test_track_assembly_and_stitch_options_reach_the_stage(scene):
     meta = df.attrs["signhunter"]
     write_table(df[~((df["frame"] == 1) & (df["label"] == "R1-1"))], gap, "detections", meta)
     base = ["track", str(gap), "--method", "geometric", "--max-gap", "0"]
-    motion = ["--motion-weight", "0.5", "--motion-support", "4"]
+    motion = ["--motion-weight", "0.5", "--motion-support", "4", "--no-parallax-gate"]
     r = run(
         [*base, "-o", str(tmp / "a.parquet"), "--no-assemblies", "--stitch-radius", "0", *motion]
     )
@@ -62,6 +62,7 @@ def test_track_assembly_and_stitch_options_reach_the_stage(scene):
         "stitch_gap": 10,
         "motion_weight": 0.5,
         "motion_support": 4,
+        "parallax_gate": False,
         "model": None,
     }
     r = run([*base, "-o", str(tmp / "b.parquet")])  # default: stitched back into one
