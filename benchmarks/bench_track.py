@@ -6,9 +6,11 @@ default detector noise), and the tracking speed in detections per second.
     .venv/bin/python benchmarks/bench_track.py --train DIR --test DIR --model M --save
     .venv/bin/python benchmarks/bench_track.py --test DIR --model M [--detections D.parquet]
 
-Without ``--train``/``--test`` it uses the seeded toy scene of ``tests/track/track_scene.py``
+Without ``--train``/``--test`` it uses the seeded toy scene of ``tests/helpers/track_scene.py``
 (flat grey frames, one coloured square per sign). Prints a JSON document; docs/tracker.md
-quotes it.
+quotes it. ``parallax_gate_cost`` is the time the geometric tracker (the cheapest cost, so the
+gate's share is the largest) takes with the parallax gate over the time without it, runs of
+the two interleaved in this process (median of ``--repeats`` each).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "track"))
+sys.path.insert(0, str(ROOT / "tests" / "helpers"))  # track_scene, the toy world
 
 
 def survey_data(path):
@@ -50,6 +52,7 @@ def main(argv=None):
     p.add_argument("--epochs", type=int, default=10)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--repeats", type=int, default=5, help="runs each for the gate's cost")
     a = p.parse_args(argv)
 
     import torch
@@ -129,7 +132,29 @@ def main(argv=None):
                 k: (round(m[k], 4) if isinstance(m[k], float) else m[k])
                 for k in ("idf1", "mota", "hota", "assa", "num_switches", "tracks", "truth_signs")
             } | {"detections_per_second": round(summary.detections_per_second, 1)}
+    report["parallax_gate_cost"] = gate_cost(dets, a.repeats)
     print(json.dumps(report, indent=2))
+
+
+def gate_cost(dets, repeats: int) -> dict:
+    """Median seconds of the geometric tracker with and without the parallax gate, the runs
+    interleaved, and their ratio."""
+    from signhunter.track.config import TrackConfig
+    from signhunter.track.stage import track
+
+    seconds: dict[bool, list[float]] = {True: [], False: []}
+    for _ in range(max(repeats, 1)):
+        for gate in (False, True):
+            start = time.perf_counter()
+            track(dets, TrackConfig(method="geometric", parallax_gate=gate))
+            seconds[gate].append(time.perf_counter() - start)
+    on, off = float(np.median(seconds[True])), float(np.median(seconds[False]))
+    return {
+        "detections": int(len(dets)),
+        "seconds_off": round(off, 6),
+        "seconds_on": round(on, 6),
+        "ratio": round(on / off, 3),
+    }
 
 
 if __name__ == "__main__":
