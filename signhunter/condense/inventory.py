@@ -1,7 +1,7 @@
 """The inventory fields of each condensed sign: what a road-asset manager keeps per sign.
 
 Beyond the paper. After condensing and the sign filter, every sign gets (docs/condense.md,
-"Inventory fields"; the constants are data, :data:`INVENTORY_FILE`, chosen on data/val-val6):
+"Inventory fields"; the constants are data, :data:`INVENTORY_FILE`, chosen on data/val-val7):
 
 ``label``, ``label_score``, ``label_runner_up``, ``label_runner_up_score``
     A vote over the track's detections. Detection i votes for its own label with
@@ -42,7 +42,7 @@ Beyond the paper. After condensing and the sign filter, every sign gets (docs/co
     ``r_i`` its range, ``a`` the range model's relative sigma (``range_rel_sigma``, the fused
     size-prior and network sigma of signhunter/detect/ranging.py), ``b`` the bearing sigma in
     radians, ``g`` the camera GPS sigma, and ``k`` (``ellipse_scale``) calibrated on
-    data/val-val6: ``k g^2`` held at the camera's GPS error measured there, ``k`` the scale at
+    data/val-val7: ``k g^2`` held at the camera's GPS error measured there, ``k`` the scale at
     which the 90 % ellipse (Mahalanobis d^2 <= -2 ln 0.1) holds the true position the share of
     the time (0.91 as shipped) that puts the most of those worlds inside 0.85-0.95.
 ``post_id``, ``slot``

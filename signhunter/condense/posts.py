@@ -9,10 +9,11 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   vertically by that share of the shorter box, their centres under 2.5 widths apart: two
   small plates mounted in a row),
 - they were detected together often enough: in at least ``post_min_shared`` of the frames of
-  the one detected in fewer (0.4 as shipped; 0: not checked). Two signs of one post stand at
-  one range, so the detector finds them in much the same frames; two posts in line from afar
-  are each found in frames of their own and line up in a few. On the true boxes 0.4 refuses
-  nothing; on data/val-val6 it gained one TP of 688 over off (0.6: six fewer),
+  the one detected in fewer (0: not checked, as shipped). Two signs of one post stand at one
+  range, so the detector finds them in much the same frames; two posts in line from afar are
+  each found in frames of their own and line up in a few. On the true boxes 0.4 refuses
+  nothing; on data/val-val6 it gained one TP of 688 over off, but on data/val-val7, tracked
+  with the parallax gate and at a 12 m radius, off is ahead by two (0.914 against 0.912),
 - their ranges agree: in those frames, the median of ``|forward_a - forward_b| / min(forward)``
   is at most ``post_range_gap`` (0: not checked, as shipped). Two posts one behind the other
   along the road line up in the image from afar, and their ranges can tell them apart; but a
@@ -42,8 +43,9 @@ centre higher in the image; side by side: further left), counted from 0; ties by
 centre, then by sign id. A sign alone is its own post, slot 0. ``post_id`` numbers the posts
 in the order of their first sign in the table (segment, first frame), from 0. The side-by-side
 relation and the left-first order were chosen on data/val and data/val2, the share of pairs
-seen apart, the range and size checks (off as shipped) and the share of shared frames on
-data/val-val6 (docs/results.md).
+seen apart, the range and size checks and the share of shared frames (all three off as
+shipped) and the radius on data/val-val7 (docs/results.md, "The inventory's constants on seven
+worlds").
 """
 
 from __future__ import annotations
