@@ -3,7 +3,7 @@
     .venv/bin/python -m benchmarks.inventory_calibration TRACKS TRUTH [TRACKS TRUTH ...] [--write]
 
 Each ``TRACKS TRUTH`` pair is a tracks table (``signhunter track``) of a synthetic world that no
-model was trained on and no other default was chosen on (data/val-val6), and that world's
+model was trained on and no other default was chosen on (data/val-val7), and that world's
 folder (its annotations and ``truth/``: ``signs.parquet``, ``annotations.parquet``,
 ``poses.parquet``). The tracks are condensed once with the defaults but no posts (each sign but
 coincident ones keeps its own position); then each inventory constant is varied over a small
