@@ -36,9 +36,10 @@ class TrackConfig:
     tracker").
     ``parallax_gate``: refuse a pair whose change of azimuth a sign standing still cannot
     show from the two camera positions, within ``parallax_slack_m`` of GPS step,
-    ``parallax_range_factor`` of the farther range and ``parallax_tolerance_deg``
-    (:mod:`signhunter.track.parallax`; beyond the paper). Read off the validation worlds'
-    truth (docs/results.md, "The parallax gate").
+    ``parallax_range_factor`` of the farther range and ``parallax_tolerance_deg``, and the
+    whole recorded heading change where it is over ``parallax_heading_jump_deg`` (a turn or
+    a compass's jump; :mod:`signhunter.track.parallax`; beyond the paper). Read off the
+    validation worlds' truth (docs/results.md, "The parallax gate").
     """
 
     method: str = "learned"
@@ -55,6 +56,7 @@ class TrackConfig:
     parallax_slack_m: float = 2.0
     parallax_range_factor: float = 0.5
     parallax_tolerance_deg: float = 3.0
+    parallax_heading_jump_deg: float = 10.0
     geometric_scale_m: float = 25.0  # geometric baseline: distance that costs 1 on its own
     image_width: int = 1920  # box normalisation when the table has no width/height columns
     image_height: int = 1080
@@ -87,6 +89,10 @@ class TrackConfig:
         if not self.parallax_tolerance_deg >= 0:
             raise ConfigError(
                 f"parallax_tolerance_deg must be >= 0, got {self.parallax_tolerance_deg}"
+            )
+        if not self.parallax_heading_jump_deg >= 0:
+            raise ConfigError(
+                f"parallax_heading_jump_deg must be >= 0, got {self.parallax_heading_jump_deg}"
             )
         if self.geometric_scale_m <= 0:
             raise ConfigError(f"geometric_scale_m must be > 0, got {self.geometric_scale_m}")

@@ -14,7 +14,7 @@ range is taken at ``range_factor`` of its estimate, so a range overestimated two
 holds) and the compass and the box (``tolerance_deg`` on the angle). The pair is allowed where
 
     |azimuth_b - azimuth_a| <= asin(min(1, (d + slack_m) / (range_factor * max(r_a, r_b))))
-                               + tolerance_deg
+                               + tolerance_deg [+ |heading_b - heading_a|]
 
 and forbidden otherwise (its cost is set to infinity: over any cutoff, so neither
 :func:`signhunter.assignment.assign` nor the assembly repair ever pairs it). Near signs and
@@ -23,7 +23,17 @@ far sign seen from a car standing or creeping whose box jumped to a sign elsewhe
 image, the identity switches of a standing car in a town (docs/tracker.md, "The parallax
 gate"). The defaults (``TrackConfig.parallax_*``) were read off the validation worlds' truth,
 not tuned on a score: of the 7193 pairs of true detections of one sign one to three frames
-apart in data/val-val7, none is refused, the nearest lying 3.5 degrees inside the bound.
+apart in data/val-val7, none is refused.
+
+The bracketed term counts where the recorded heading changed by more than
+``heading_jump_deg``. Every azimuth a camera reports turns with its compass, and a large
+change is a turn or the compass jumping, which the gate cannot tell apart from a move of the
+sign: a phone's compass jumped 25 degrees between two consecutive frames of the Lund
+photographs (docs/results.md, "Another country"), and without the term the stop sign seen in
+both, its box at the same place in the image, would be refused. Smaller changes are taken as
+the camera's own turn, so where the car stands or drives straight the bound stays tight. On
+data/val-val7 the term changes no track; the same truth pairs as above then lie at least 3.5
+degrees inside the bound.
 """
 
 from __future__ import annotations
@@ -41,9 +51,12 @@ def azimuth_range(d: DetArrays) -> tuple[np.ndarray, np.ndarray]:
     return np.degrees(np.arctan2(east, north)), np.hypot(east, north)
 
 
-def parallax_excess(a: DetArrays, b: DetArrays, slack_m: float, range_factor: float) -> np.ndarray:
+def parallax_excess(
+    a: DetArrays, b: DetArrays, slack_m: float, range_factor: float, heading_jump_deg: float
+) -> np.ndarray:
     """(len(a), len(b)) degrees by which each pair's change of azimuth exceeds what a sign
-    standing still allows (module docstring, without the tolerance); negative is inside."""
+    standing still allows (module docstring, without the tolerance); negative is inside. A
+    recorded heading change over ``heading_jump_deg`` is allowed on top, whole."""
     az_a, r_a = azimuth_range(a)
     az_b, r_b = azimuth_range(b)
     east, north = local_en(
@@ -54,8 +67,14 @@ def parallax_excess(a: DetArrays, b: DetArrays, slack_m: float, range_factor: fl
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(far > 0, baseline / far, 1.0)
     allowed = np.degrees(np.arcsin(np.clip(ratio, 0.0, 1.0)))
-    turn = np.abs((az_b[None, :] - az_a[:, None] + 180.0) % 360.0 - 180.0)
-    return turn - allowed
+    jump = np.abs(_turn(a.heading[:, None], b.heading[None, :]))
+    allowed = allowed + np.where(jump > heading_jump_deg, jump, 0.0)
+    return np.abs(_turn(az_a[:, None], az_b[None, :])) - allowed
+
+
+def _turn(from_deg, to_deg):
+    """The signed angle from one azimuth to another, in (-180, 180] degrees."""
+    return (np.asarray(to_deg, np.float64) - from_deg + 180.0) % 360.0 - 180.0
 
 
 def with_parallax(
@@ -65,10 +84,11 @@ def with_parallax(
     slack_m: float,
     range_factor: float,
     tolerance_deg: float,
+    heading_jump_deg: float,
 ) -> np.ndarray:
     """``cost`` (a x b) with every pair the gate refuses set to infinity (never paired)."""
     cost = np.asarray(cost, np.float64)
     if not cost.size:
         return cost
-    refused = parallax_excess(a, b, slack_m, range_factor) > tolerance_deg
+    refused = parallax_excess(a, b, slack_m, range_factor, heading_jump_deg) > tolerance_deg
     return np.where(refused, np.inf, cost)

@@ -258,6 +258,7 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
                     config.parallax_slack_m,
                     config.parallax_range_factor,
                     config.parallax_tolerance_deg,
+                    config.parallax_heading_jump_deg,
                 )
             rows, cols = assign(cost, config.cutoff)
             if groups is not None:

@@ -32,7 +32,7 @@ def test_a_standing_car_allows_only_the_turn_its_gps_step_can_make():
     b = arrays(
         [det_row(1, 1, 0.0, 40 * math.sin(math.radians(30)), 40 * math.cos(math.radians(30)))]
     )
-    excess = parallax_excess(a, b, slack_m=2.0, range_factor=0.5)
+    excess = parallax_excess(a, b, slack_m=2.0, range_factor=0.5, heading_jump_deg=10.0)
     assert excess.shape == (1, 1)
     assert excess[0, 0] == pytest.approx(30 - math.degrees(math.asin(2 / (0.5 * 40))), abs=1e-5)
 
@@ -44,23 +44,47 @@ def test_a_driving_car_allows_the_parallax_of_its_step():
     b = arrays([det_row(1, 1, 10.0, 10.0, 40.0)])
     turn = math.degrees(math.atan2(10, 30) - math.atan2(10, 40))
     allowed = math.degrees(math.asin(12 / (0.5 * math.hypot(10, 40))))
-    assert parallax_excess(a, b, 2.0, 0.5)[0, 0] == pytest.approx(turn - allowed, abs=1e-4)
+    assert parallax_excess(a, b, 2.0, 0.5, 10.0)[0, 0] == pytest.approx(turn - allowed, abs=1e-4)
     # a baseline (12 m with the slack) over half the farther range (hypot(3, 14) / 2) allows
     # any turn: the bound is 90 degrees
     near_a = arrays([det_row(2, 0, 0.0, 3.0, 14.0)])
     near_b = arrays([det_row(3, 1, 10.0, -3.0, 14.0)])
     turn = math.degrees(math.atan2(3, 14) + math.atan2(3, 4))
-    assert parallax_excess(near_a, near_b, 2.0, 0.5)[0, 0] == pytest.approx(turn - 90, abs=1e-4)
+    assert parallax_excess(near_a, near_b, 2.0, 0.5, 10.0)[0, 0] == pytest.approx(
+        turn - 90, abs=1e-4
+    )
+
+
+def test_a_compass_jump_is_allowed_whole_and_a_small_turn_is_trusted():
+    # the car stands; the compass reads 0 then 25 degrees, the box stays at the image's centre,
+    # so the sign 40 m ahead is reported at azimuth 0, then 25. A change of heading over 10
+    # degrees is allowed whole: 25 - (asin(2 / 20) + 25)
+    north = arrays([det_row(0, 0, 0.0, 0.0, 40.0)])
+    turned = [40 * math.sin(math.radians(25)), 40 * math.cos(math.radians(25))]
+    jumped = arrays([det_row(1, 1, 0.0, *turned, heading=25.0)])
+    allowed = math.degrees(math.asin(2 / 20))
+    assert parallax_excess(north, jumped, 2.0, 0.5, 10.0)[0, 0] == pytest.approx(
+        25 - allowed - 25, abs=1e-4
+    )
+    # a compass that turned 8 degrees is believed: the sign moved 25 degrees, refused
+    crept = arrays([det_row(1, 1, 0.0, *turned, heading=8.0)])
+    assert parallax_excess(north, crept, 2.0, 0.5, 10.0)[0, 0] == pytest.approx(
+        25 - allowed, abs=1e-4
+    )
+    # and with no trust in any turn (0), the 8 degrees are allowed too
+    assert parallax_excess(north, crept, 2.0, 0.5, 0.0)[0, 0] == pytest.approx(
+        25 - allowed - 8, abs=1e-4
+    )
 
 
 def test_refused_pairs_cost_infinity_and_the_others_keep_their_cost():
     a = arrays([det_row(0, 0, 0.0, 0.0, 40.0)])
     b = arrays([det_row(1, 1, 0.0, 0.0, 40.0), det_row(2, 1, 0.0, 20.0, 34.641)])
-    out = with_parallax(np.array([[0.2, 0.3]]), a, b, 2.0, 0.5, 3.0)
+    out = with_parallax(np.array([[0.2, 0.3]]), a, b, 2.0, 0.5, 3.0, 10.0)
     assert out[0, 0] == 0.2 and out[0, 1] == np.inf
     # a tolerance wider than the 24.3 degree excess lets it through
-    assert with_parallax(np.array([[0.2, 0.3]]), a, b, 2.0, 0.5, 25.0)[0, 1] == 0.3
-    assert with_parallax(np.zeros((0, 2)), a.take([]), b, 2.0, 0.5, 3.0).shape == (0, 2)
+    assert with_parallax(np.array([[0.2, 0.3]]), a, b, 2.0, 0.5, 25.0, 10.0)[0, 1] == 0.3
+    assert with_parallax(np.zeros((0, 2)), a.take([]), b, 2.0, 0.5, 3.0, 10.0).shape == (0, 2)
 
 
 def test_a_far_sign_of_a_standing_car_does_not_jump_to_another_place():
@@ -82,6 +106,7 @@ def test_a_far_sign_of_a_standing_car_does_not_jump_to_another_place():
         ("parallax_range_factor", 0.0, r"parallax_range_factor must be in \(0, 1\]"),
         ("parallax_range_factor", 1.5, r"parallax_range_factor must be in \(0, 1\]"),
         ("parallax_tolerance_deg", float("nan"), "parallax_tolerance_deg must be >= 0"),
+        ("parallax_heading_jump_deg", -1.0, "parallax_heading_jump_deg must be >= 0"),
     ],
 )
 def test_the_gates_constants_are_checked(field, value, message):
