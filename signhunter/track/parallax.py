@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from signhunter.geo import local_en
+from signhunter.geo import angle_diff_deg, local_en
 from signhunter.track.features import DetArrays
 
 
@@ -67,14 +67,9 @@ def parallax_excess(
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(far > 0, baseline / far, 1.0)
     allowed = np.degrees(np.arcsin(np.clip(ratio, 0.0, 1.0)))
-    jump = np.abs(_turn(a.heading[:, None], b.heading[None, :]))
+    jump = np.abs(angle_diff_deg(b.heading[None, :], a.heading[:, None]))
     allowed = allowed + np.where(jump > heading_jump_deg, jump, 0.0)
-    return np.abs(_turn(az_a[:, None], az_b[None, :])) - allowed
-
-
-def _turn(from_deg, to_deg):
-    """The signed angle from one azimuth to another, in (-180, 180] degrees."""
-    return (np.asarray(to_deg, np.float64) - from_deg + 180.0) % 360.0 - 180.0
+    return np.abs(angle_diff_deg(az_b[None, :], az_a[:, None])) - allowed
 
 
 def with_parallax(
