@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -56,16 +57,22 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if len(args.worlds) % 3:
         ap.error("give DETECTIONS SURVEY_DIR MATCHES triples")
+    from signhunter.errors import SignhunterError
     from signhunter.io.segments import read_survey
     from signhunter.tables import read_table
     from signhunter.track.mot import truth_sign_ids
 
     report, pool = {}, dict.fromkeys(BINS, 0)
     for dets_path, survey_dir, matches_path in np.reshape(args.worlds, (-1, 3)):
-        survey = read_survey([Path(survey_dir)])
-        dets = read_table(dets_path, "detections").reset_index(drop=True)
+        try:
+            survey = read_survey([Path(survey_dir)])
+            dets = read_table(dets_path, "detections").reset_index(drop=True)
+            matches = read_table(matches_path, "matches")
+        except SignhunterError as e:  # a bad path, a corrupt file, another table
+            print(f"error: {e}", file=sys.stderr)
+            return 1
         seen = sightings(truth_sign_ids(dets, survey.annotations), dets["segment"])
-        counts = miss_counts(pd.read_parquet(matches_path), seen)
+        counts = miss_counts(matches, seen)
         report[str(survey_dir)] = counts
         pool = {k: pool[k] + counts[k] for k in BINS}
         print(f"{survey_dir}: {sum(counts.values())} missed: " + _line(counts))

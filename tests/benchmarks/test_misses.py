@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import pandas as pd
+from arts_builders import write_arts_frame
 
-from benchmarks.misses import bin_of, miss_counts, sightings
+from benchmarks.misses import bin_of, main, miss_counts, sightings
 
 
 def test_sightings_count_the_matched_detections_of_each_sign_per_segment():
@@ -27,3 +28,16 @@ def test_only_the_false_negatives_are_counted_each_in_its_segment():
         }
     )
     assert miss_counts(matches, seen) == {"never": 2, "once": 2, "2-3": 0, "4+": 1}
+
+
+def test_a_bad_world_or_table_is_named_in_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.parquet"
+    bad.write_bytes(b"not parquet")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    world = tmp_path / "world"
+    write_arts_frame(world / "seg_000", "000000")
+    for survey, named in ((empty, empty), (world, bad)):
+        assert main([str(bad), str(survey), str(tmp_path / "m.parquet")]) == 1
+        err = capsys.readouterr().err
+        assert err.startswith(f"error: {named}: ") and err.count("\n") == 1
