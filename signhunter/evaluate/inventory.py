@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from signhunter.evaluate.matching import TP
-from signhunter.geo import local_en
+from signhunter.geo import angle_diff_deg, local_en
 
 CHI2_2 = {50: -2.0 * np.log(0.5), 90: -2.0 * np.log(0.1)}  # d^2 quantiles, 2 dof
 
@@ -92,12 +92,6 @@ def read_truth_inventory(path: str | Path) -> pd.DataFrame:
     return t.drop_duplicates(["segment", "sign_id"], keep="last").reset_index(drop=True)
 
 
-def angle_diff_deg(a, b) -> np.ndarray:
-    """Unsigned difference of two azimuths, in [0, 180]."""
-    d = (np.asarray(a, np.float64) - np.asarray(b, np.float64)) % 360.0
-    return np.minimum(d, 360.0 - d)
-
-
 def _lookup(matches, key_col, table, key, col, default=np.nan) -> np.ndarray:
     if table is None or col not in table.columns or key not in table.columns:
         return np.full(len(matches), default, dtype=object if default is None else np.float64)
@@ -134,7 +128,7 @@ def add_inventory_columns(
     out["truth_side"] = truth_side
     facing_p = _lookup(out, "pred_sign_id", pred, "sign_id", "facing_deg")
     facing_t = _lookup(out, "truth_sign_id", truth_inventory, "sign_id", "facing_deg")
-    out["facing_error_deg"] = angle_diff_deg(facing_p, facing_t)
+    out["facing_error_deg"] = np.abs(angle_diff_deg(facing_p, facing_t))  # in [0, 180]
     cov = [
         _lookup(out, "pred_sign_id", pred, "sign_id", c)
         for c in ("cov_ee_m2", "cov_en_m2", "cov_nn_m2")

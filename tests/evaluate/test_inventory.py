@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from signhunter.cli.app import build_app
-from signhunter.evaluate.inventory import angle_diff_deg, top_confusions, truth_inventory_file
+from signhunter.evaluate.inventory import top_confusions, truth_inventory_file
 from signhunter.evaluate.stage import evaluate
 from signhunter.tables import write_table
 
@@ -83,8 +83,7 @@ def test_without_the_inventory_columns_or_truth_the_figures_are_none(signs, anno
     assert m["facing_error_median_deg"] is None and m["post_grouping_accuracy"] is None
 
 
-def test_angles_and_confusions():
-    assert angle_diff_deg([355.0, 90.0], [10.0, 270.0]).tolist() == [15.0, 180.0]
+def test_confusions():
     conf = {"A": {"A": 4, "B": 2}, "B": {"A": 3}}
     assert top_confusions(conf) == [("B", "A", 3), ("A", "B", 2)]
 
