@@ -9,7 +9,9 @@ of its frame matches it (IoU >= 0.5, one-to-one per frame:
 :func:`signhunter.track.mot.truth_sign_ids`). Printed: the recall of each height bin, and of
 each class over the boxes at least ``--min-height`` px tall, worst first, beside the number of
 boxes of that class in the training worlds (``--train``: the folders a detector was trained on;
-their annotations are counted, nothing is detected). ``--json`` writes both tables.
+their annotations are counted, nothing is detected). Each world's line also gives its
+detections on a box and off every box, and the GPS error of those on a box (to their sign's
+annotated position). ``--json`` writes both tables.
 """
 
 from __future__ import annotations
@@ -59,6 +61,37 @@ def boxes_found(detections: pd.DataFrame, annotations: pd.DataFrame) -> pd.DataF
     return out[keep].reset_index(drop=True)
 
 
+def detection_figures(detections: pd.DataFrame, annotations: pd.DataFrame) -> dict:
+    """The detections on a box (IoU >= 0.5, one to one per frame) and off every box (ignore
+    regions count as boxes here), and the great-circle distance (m) from each one on a box to
+    its sign's annotated position: ``true``, ``false``, ``gps_mean_m``, ``gps_p90_m`` (None
+    without positions)."""
+    from signhunter.geo import haversine_m
+    from signhunter.track.mot import truth_sign_ids
+
+    detections = detections.reset_index(drop=True)
+    ids = truth_sign_ids(detections, annotations)
+    on = np.array([i is not None for i in ids], dtype=bool)
+    out = {"true": int(on.sum()), "false": int((~on).sum()), "gps_mean_m": None, "gps_p90_m": None}
+    if on.any() and {"lat", "lon"} <= set(detections.columns):
+        signs = annotations.drop_duplicates(["segment", "sign_id"])
+        where = {
+            (str(g), str(i)): (la, lo)
+            for g, i, la, lo in signs[["segment", "sign_id", "lat", "lon"]].itertuples(index=False)
+        }
+        d = detections[on]
+        truth = np.array(
+            [where[(str(g), str(i))] for g, i in zip(d["segment"], ids[on], strict=True)]
+        )
+        err = haversine_m(
+            d["lat"].to_numpy(np.float64), d["lon"].to_numpy(np.float64), truth[:, 0], truth[:, 1]
+        )
+        err = err[np.isfinite(err)]
+        if len(err):
+            out["gps_mean_m"], out["gps_p90_m"] = float(err.mean()), float(np.percentile(err, 90))
+    return out
+
+
 def recall_table(boxes: pd.DataFrame, by: pd.Series) -> pd.DataFrame:
     """``recall`` and ``boxes`` of ``boxes`` grouped by ``by``, lowest recall first."""
     g = boxes["found"].groupby(by, observed=True)
@@ -100,7 +133,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for dets_path, survey_dir in np.reshape(args.worlds, (-1, 2)):
             annotations = read_survey([Path(survey_dir)]).annotations
-            parts.append(boxes_found(read_table(dets_path, "detections"), annotations))
+            detections = read_table(dets_path, "detections")
+            parts.append(boxes_found(detections, annotations))
+            f = detection_figures(detections, annotations)
+            gps = (
+                ""
+                if f["gps_mean_m"] is None
+                else f"; GPS error of those on a box mean {f['gps_mean_m']:.2f} m, "
+                f"p90 {f['gps_p90_m']:.2f} m"
+            )
+            print(f"{survey_dir}: {f['true']} detections on a box, {f['false']} off{gps}")
         for world in args.train:  # one at a time: two worlds may both hold a seg_000
             a = read_survey([world]).annotations
             a = a[~a["ignore"].astype(bool)] if "ignore" in a else a

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pandas as pd
+import pytest
 from arts_builders import sign, write_arts_frame
 
-from benchmarks.box_recall import boxes_found, by_class, by_height, main
+from benchmarks.box_recall import boxes_found, by_class, by_height, detection_figures, main
 
 
 def _annotations():
@@ -81,3 +83,21 @@ def test_the_cli_writes_both_tables_and_names_a_bad_table(tmp_path, capsys):
     report = json.loads(out.read_text())
     assert report["recall"] == 0.0 and report["boxes"] == 1
     assert report["by_class"] == {}  # the one box is 27 px tall, under the class table's 30
+
+
+def test_detections_on_and_off_the_boxes_and_the_gps_error_of_those_on_one():
+    from signhunter.geo import HAVERSINE_R
+
+    annotations = _annotations().assign(lat=44.0, lon=-73.0)
+    detections = _detections().assign(lat=[44.0001, 44.0, 44.0], lon=-73.0)
+    f = detection_figures(detections, annotations)
+    # the stop sign's box is matched, 0.0001 degrees of latitude north of its sign; the plate's
+    # shifted box is off every box; the box on the ignore region counts as on one (not false)
+    assert (f["true"], f["false"]) == (2, 1)
+    north = HAVERSINE_R * math.radians(0.0001)
+    assert f["gps_mean_m"] == pytest.approx(north / 2, rel=1e-6)  # 0 m for the ignore region's
+    assert f["gps_p90_m"] == pytest.approx(0.9 * north, rel=1e-6)  # linear between 0 and north
+    assert (
+        detection_figures(detections.drop(columns=["lat", "lon"]), annotations)["gps_mean_m"]
+        is None
+    )
