@@ -27,12 +27,9 @@ import pandas as pd
 HEIGHT_BINS = (0, 15, 20, 30, 50, 100, np.inf)  # px, right-closed
 
 
-def found_flags(detections: pd.DataFrame, annotations: pd.DataFrame) -> np.ndarray:
-    """For each row of ``annotations``: whether a detection of its frame matched it."""
-    from signhunter.track.mot import truth_sign_ids
-
-    detections = detections.reset_index(drop=True)
-    ids = truth_sign_ids(detections, annotations)
+def found_flags(detections: pd.DataFrame, annotations: pd.DataFrame, ids) -> np.ndarray:
+    """For each row of ``annotations``: whether a detection of its frame matched it. ``ids``:
+    each detection's matched sign (:func:`signhunter.track.mot.truth_sign_ids`, None: none)."""
     found = {
         (str(seg), str(sign), int(frame))
         for seg, sign, frame in zip(detections["segment"], ids, detections["frame"], strict=True)
@@ -47,30 +44,28 @@ def found_flags(detections: pd.DataFrame, annotations: pd.DataFrame) -> np.ndarr
     return np.array([k in found for k in keys], dtype=bool)
 
 
-def boxes_found(detections: pd.DataFrame, annotations: pd.DataFrame) -> pd.DataFrame:
-    """The annotated boxes that are not ignore regions: ``label``, ``height`` (px), ``found``."""
-    keep = ~annotations["ignore"].astype(bool) if "ignore" in annotations else True
-    flags = found_flags(detections, annotations)
+def boxes_found(detections: pd.DataFrame, annotations: pd.DataFrame, ids) -> pd.DataFrame:
+    """The annotated boxes that are not ignore regions: ``label``, ``height`` (px), ``found``
+    (``ids`` as for :func:`found_flags`)."""
+    from signhunter.io.boxsets import ignored
+
     out = pd.DataFrame(
         {
-            "label": annotations["label"].astype(str),
-            "height": (annotations["y2"] - annotations["y1"]).astype(np.float64),
-            "found": flags,
+            "label": annotations["label"].astype(str).to_numpy(),
+            "height": (annotations["y2"] - annotations["y1"]).to_numpy(np.float64),
+            "found": found_flags(detections, annotations, ids),
         }
     )
-    return out[keep].reset_index(drop=True)
+    return out[~ignored(annotations)].reset_index(drop=True)
 
 
-def detection_figures(detections: pd.DataFrame, annotations: pd.DataFrame) -> dict:
-    """The detections on a box (IoU >= 0.5, one to one per frame) and off every box (ignore
-    regions count as boxes here), and the great-circle distance (m) from each one on a box to
-    its sign's annotated position: ``true``, ``false``, ``gps_mean_m``, ``gps_p90_m`` (None
-    without positions)."""
+def detection_figures(detections: pd.DataFrame, annotations: pd.DataFrame, ids) -> dict:
+    """The detections on a box (``ids``, as for :func:`found_flags`: IoU >= 0.5, one to one
+    per frame) and off every box (ignore regions count as boxes here), and the great-circle
+    distance (m) from each one on a box to its sign's annotated position: ``true``, ``false``,
+    ``gps_mean_m``, ``gps_p90_m`` (None without positions)."""
     from signhunter.geo import haversine_m
-    from signhunter.track.mot import truth_sign_ids
 
-    detections = detections.reset_index(drop=True)
-    ids = truth_sign_ids(detections, annotations)
     on = np.array([i is not None for i in ids], dtype=bool)
     out = {"true": int(on.sum()), "false": int((~on).sum()), "gps_mean_m": None, "gps_p90_m": None}
     if on.any() and {"lat", "lon"} <= set(detections.columns):
@@ -126,16 +121,19 @@ def main(argv: list[str] | None = None) -> int:
     if len(args.worlds) % 2:
         ap.error("give DETECTIONS SURVEY_DIR pairs")
     from signhunter.errors import SignhunterError
+    from signhunter.io.boxsets import ignored
     from signhunter.io.segments import read_survey
     from signhunter.tables import read_table
+    from signhunter.track.mot import truth_sign_ids
 
     parts, trained = [], None
     try:
         for dets_path, survey_dir in np.reshape(args.worlds, (-1, 2)):
             annotations = read_survey([Path(survey_dir)]).annotations
-            detections = read_table(dets_path, "detections")
-            parts.append(boxes_found(detections, annotations))
-            f = detection_figures(detections, annotations)
+            detections = read_table(dets_path, "detections").reset_index(drop=True)
+            ids = truth_sign_ids(detections, annotations)  # once: both tables read it
+            parts.append(boxes_found(detections, annotations, ids))
+            f = detection_figures(detections, annotations, ids)
             gps = (
                 ""
                 if f["gps_mean_m"] is None
@@ -145,8 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{survey_dir}: {f['true']} detections on a box, {f['false']} off{gps}")
         for world in args.train:  # one at a time: two worlds may both hold a seg_000
             a = read_survey([world]).annotations
-            a = a[~a["ignore"].astype(bool)] if "ignore" in a else a
-            counts = a["label"].astype(str).value_counts()
+            counts = a.loc[~ignored(a), "label"].astype(str).value_counts()
             trained = counts if trained is None else trained.add(counts, fill_value=0)
     except SignhunterError as e:  # a bad path, a corrupt file, another table
         print(f"error: {e}", file=sys.stderr)

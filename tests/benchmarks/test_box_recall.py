@@ -10,6 +10,7 @@ import pytest
 from arts_builders import sign, write_arts_frame
 
 from benchmarks.box_recall import boxes_found, by_class, by_height, detection_figures, main
+from signhunter.track.mot import truth_sign_ids
 
 
 def _annotations():
@@ -45,15 +46,20 @@ def _detections():
     )
 
 
+def _boxes():
+    detections, annotations = _detections(), _annotations()
+    return boxes_found(detections, annotations, truth_sign_ids(detections, annotations))
+
+
 def test_a_box_is_found_by_an_overlap_of_one_half_and_ignore_regions_are_left_out():
-    boxes = boxes_found(_detections(), _annotations())
+    boxes = _boxes()
     assert boxes["label"].tolist() == ["R1-1", "D3-1", "R1-1"]
     assert boxes["found"].tolist() == [True, False, False]
     assert boxes["height"].tolist() == [40.0, 12.0, 120.0]
 
 
 def test_recall_by_height_and_by_class_with_the_training_counts():
-    boxes = boxes_found(_detections(), _annotations())
+    boxes = _boxes()
     heights = by_height(boxes)
     # one box in each of (0, 15], (30, 50] and (100, inf]: recalls 0, 1, 0
     assert [str(b) for b in heights.index] == ["(0.0, 15.0]", "(30.0, 50.0]", "(100.0, inf]"]
@@ -90,7 +96,8 @@ def test_detections_on_and_off_the_boxes_and_the_gps_error_of_those_on_one():
 
     annotations = _annotations().assign(lat=44.0, lon=-73.0)
     detections = _detections().assign(lat=[44.0001, 44.0, 44.0], lon=-73.0)
-    f = detection_figures(detections, annotations)
+    ids = truth_sign_ids(detections, annotations)
+    f = detection_figures(detections, annotations, ids)
     # the stop sign's box is matched, 0.0001 degrees of latitude north of its sign; the plate's
     # shifted box is off every box; the box on the ignore region counts as on one (not false)
     assert (f["true"], f["false"]) == (2, 1)
@@ -98,6 +105,6 @@ def test_detections_on_and_off_the_boxes_and_the_gps_error_of_those_on_one():
     assert f["gps_mean_m"] == pytest.approx(north / 2, rel=1e-6)  # 0 m for the ignore region's
     assert f["gps_p90_m"] == pytest.approx(0.9 * north, rel=1e-6)  # linear between 0 and north
     assert (
-        detection_figures(detections.drop(columns=["lat", "lon"]), annotations)["gps_mean_m"]
+        detection_figures(detections.drop(columns=["lat", "lon"]), annotations, ids)["gps_mean_m"]
         is None
     )
