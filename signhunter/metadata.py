@@ -56,6 +56,9 @@ def track_metadata(upstream: dict | None, config) -> dict:
             "motion_weight": config.motion_weight,
             "motion_support": config.motion_support,
             "parallax_gate": config.parallax_gate,
+            "high_score": config.high_score,
+            "low_cutoff": config.low_cutoff,
+            "low_backward": config.low_backward,
             "model": config.model_dir,
         },
     )

@@ -61,6 +61,15 @@ def tracker_option(default: str, *flags: str):
     )
 
 
+def high_score_option(default: float):
+    return typer.Option(
+        default,
+        "--high-score",
+        help="Detections scoring under this (det_score x sign_score) start no track and only "
+        "continue one in a second pairing; detect with a lower --score-threshold (0: off).",
+    )
+
+
 def sign_filter_option(default: str, *flags: str, help: str):
     from signhunter.condense.config import SIGN_FILTERS
 

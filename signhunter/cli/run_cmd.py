@@ -27,6 +27,7 @@ from signhunter.cli.options import (
     every_s_option,
     frames_dir_option,
     hfov_option,
+    high_score_option,
     offsets_option,
     precision_option,
     radius_option,
@@ -62,6 +63,7 @@ def run_command(
     model: Path | None = detector_option(),
     similarity: Path | None = similarity_model_option("--similarity-model"),
     tracker: str = tracker_option(_D.track.method, "--tracker"),
+    high_score: float = high_score_option(_D.track.high_score),
     method: str = condense_method_option(_D.condense.method, "--method"),
     sign_filter: str = sign_filter_option(
         _D.condense.sign_filter,
@@ -110,7 +112,10 @@ def run_command(
     config = RunConfig(
         detect=detect_config(*shared, precision=precision),
         track=replace(
-            _D.track, method=tracker, model_dir=None if similarity is None else str(similarity)
+            _D.track,
+            method=tracker,
+            model_dir=None if similarity is None else str(similarity),
+            high_score=high_score,
         ),
         condense=replace(_D.condense, method=method, sign_filter=sign_filter),
         evaluate=EvaluateConfig(radius_m=radius, match_class=_D.evaluate.match_class),

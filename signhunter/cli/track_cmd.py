@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, progress, stderr_console
-from signhunter.cli.options import similarity_model_option, tracker_option
+from signhunter.cli.options import high_score_option, similarity_model_option, tracker_option
 from signhunter.track.config import TrackConfig
 
 _D = TrackConfig()
@@ -68,6 +68,15 @@ def register(app: typer.Typer) -> None:
             help="Refuse a pair whose change of direction a sign standing still cannot show "
             "from the two camera positions.",
         ),
+        high_score: float = high_score_option(_D.high_score),
+        low_cutoff: float = typer.Option(
+            _D.low_cutoff, "--low-cutoff", help="The cutoff of the low detections' pairing."
+        ),
+        low_backward: bool = typer.Option(
+            _D.low_backward,
+            "--low-backward/--no-low-backward",
+            help="Also carry a track's start back through the low detections before it.",
+        ),
     ):
         """Join detections of the same sign across frames (similarity network + Hungarian)."""
         from signhunter.tables import read_table, resolve_output
@@ -85,6 +94,9 @@ def register(app: typer.Typer) -> None:
             motion_weight=motion_weight,
             motion_support=motion_support,
             parallax_gate=parallax_gate,
+            high_score=high_score,
+            low_cutoff=low_cutoff,
+            low_backward=low_backward,
             model_dir=None if model is None else str(model),
         )
         df = read_table(detections, "detections")
@@ -106,6 +118,11 @@ def register(app: typer.Typer) -> None:
             f"{summary.detections_per_second:.0f} detections/s, {summary.stitched} "
             f"piece{'' if summary.stitched == 1 else 's'} joined) -> {where}"
         )
+        if summary.low_unpaired:
+            console.print(
+                f"{summary.low_unpaired} low detection(s) under {config.high_score} joined no "
+                "track: left out"
+            )
         if summary.single_frame_segments:
             console.print(f"{summary.single_frame_segments} segment(s) with a single frame")
         if summary.skipped_images:

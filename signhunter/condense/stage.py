@@ -45,6 +45,7 @@ class CondenseSummary:
     # per cue of the confidence model: how many signs it could not be read for (counted as the
     # cue's training mean; condense/cues.py), the cues read for every sign left out
     unread_cues: dict[str, int] = field(default_factory=dict)
+    low: int = 0  # low detections (track --high-score) set aside: they place no sign
 
     @property
     def kept(self) -> int:
@@ -97,6 +98,7 @@ def condense(
             )
     kept = add_inventory(stitched, signs[keep].reset_index(drop=True), inventory, config)
     summary = CondenseSummary(
+        low=int(low_rows(tracks).sum()),
         method=config.method,
         detections=len(tracks),
         tracks=n_tracks,
@@ -124,12 +126,17 @@ def condense_all(
     the reason a geometric method fell back to the weighted average ("" when it did not).
     Rows are ordered by segment, first frame and sign id. ``progress(done, total)`` is called
     after each track; ``inventory``: the ray model of stitching's gate (None: the shipped
-    parameters). Raises :class:`SchemaError` for a malformed table and
+    parameters). Low detections (``low`` true: ``track --high-score``) are set aside: on the
+    validation worlds they pulled positions off (a passing sign's last box cut by the image's
+    edge, a far sign's first) and told the confidence nothing the other detections did not
+    (docs/results.md, "Low detections that continue a track"), so a sign is what its track's
+    high detections say. Raises :class:`SchemaError` for a malformed table and
     :class:`InputError` for a track spread over several segments (both naming ``source``).
     """
     config = config or CondenseConfig()
     method = get_condenser(config.method)
     tracks = to_pandas(to_arrow(tracks, TRACKS, source))
+    tracks = tracks[~low_rows(tracks)]
     require_positions(tracks, "condense", source)
     if tracks.empty:
         return tracks, _empty_signs()
@@ -206,6 +213,8 @@ def summary_note(summary: CondenseSummary) -> str:
             + ", ".join(f"{n} {why}" for why, n in summary.fallbacks.items())
             + ")"
         )
+    if summary.low:
+        note += f"; {summary.low} low detection(s) set aside (they only continued tracks)"
     if summary.dropped:
         note += (
             f"; {summary.dropped} of {summary.signs} dropped by the {summary.sign_filter} filter"
@@ -215,6 +224,14 @@ def summary_note(summary: CondenseSummary) -> str:
             f"{cue} for {n} of {summary.signs}" for cue, n in summary.unread_cues.items()
         )
     return note
+
+
+def low_rows(tracks: pd.DataFrame) -> np.ndarray:
+    """Which rows of a tracks table are low detections (``track --high-score``: they only
+    continued a track); none where the table has no ``low`` column."""
+    if "low" not in tracks.columns:
+        return np.zeros(len(tracks), dtype=bool)
+    return tracks["low"].fillna(False).to_numpy(bool)
 
 
 def fallback_counts(signs: pd.DataFrame) -> dict[str, int]:

@@ -227,6 +227,7 @@ def merge_signs(results: list, config):
         sign_filter=config.sign_filter,
         fallbacks=fallback_counts(signs),
         unread_cues=dict(sum((Counter(r.summary.unread_cues) for r in results), Counter())),
+        low=sum(r.summary.low for r in results),
     )
     return signs, summary
 

@@ -40,6 +40,14 @@ class TrackConfig:
     whole recorded heading change where it is over ``parallax_heading_jump_deg`` (a turn or
     a compass's jump; :mod:`signhunter.track.parallax`; beyond the paper). Read off the
     validation worlds' truth (docs/results.md, "The parallax gate").
+    ``high_score``: a detection whose "a sign is here" score (``det_score x sign_score``, the
+    one ``detect --score-threshold`` cuts) is under it is *low*: it starts no track, and only
+    continues a live track that the frame's other detections left unpaired, in a second
+    pairing at ``low_cutoff`` (ByteTrack's two passes, Zhang et al., ECCV 2022; beyond the
+    paper). A low detection left unpaired is dropped, and counted. 0 turns it off: every
+    detection is high, as ``detect``'s own cut leaves them. ``low_backward``: also carry
+    each track's start back through the low detections of the frames before it (a far sign
+    scores low until it is near).
     """
 
     method: str = "learned"
@@ -57,6 +65,9 @@ class TrackConfig:
     parallax_range_factor: float = 0.5
     parallax_tolerance_deg: float = 3.0
     parallax_heading_jump_deg: float = 10.0
+    high_score: float = 0.0
+    low_cutoff: float = 0.7
+    low_backward: bool = True
     geometric_scale_m: float = 25.0  # geometric baseline: distance that costs 1 on its own
     image_width: int = 1920  # box normalisation when the table has no width/height columns
     image_height: int = 1080
@@ -94,6 +105,10 @@ class TrackConfig:
             raise ConfigError(
                 f"parallax_heading_jump_deg must be >= 0, got {self.parallax_heading_jump_deg}"
             )
+        if not 0.0 <= self.high_score <= 1.0:
+            raise ConfigError(f"high_score must be in [0, 1], got {self.high_score}")
+        if not 0.0 <= self.low_cutoff <= 1.0:
+            raise ConfigError(f"low_cutoff must be in [0, 1], got {self.low_cutoff}")
         if self.geometric_scale_m <= 0:
             raise ConfigError(f"geometric_scale_m must be > 0, got {self.geometric_scale_m}")
 

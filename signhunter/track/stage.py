@@ -18,7 +18,12 @@ whose change of direction a sign standing still cannot show from the two camera 
 refused (:mod:`signhunter.track.parallax`); after the
 pairing the members of one assembly are re-dealt so that the plates of a post keep the order
 they stood in (:mod:`signhunter.track.assembly`); and after a segment's frames its pieces of
-one sign are stitched (:mod:`signhunter.track.stitch`).
+one sign are stitched (:mod:`signhunter.track.stitch`). Opt-in (``TrackConfig.high_score``),
+detections under the high score only continue tracks: after each frame's pairing, the live
+tracks it left unpaired are paired with the frame's low detections, and at the end each
+track's start is carried back through the low detections before it (ByteTrack's two
+pairings, Zhang et al., ECCV 2022); the table marks them ``low`` and drops those no track
+took (counted).
 
 ``load_image(segment, image) -> array`` is the only I/O, passed in; an image that cannot be
 read (InputError) is a counted skip: the learned tracker then sees zero crops for that frame's
@@ -43,7 +48,7 @@ from signhunter.stages import Progress, StageResult
 from signhunter.tables import DETECTIONS, empty_frame, require_positions, to_arrow, to_pandas
 from signhunter.track.assembly import LayoutMemory, frame_assemblies, repair
 from signhunter.track.config import TrackConfig
-from signhunter.track.features import det_arrays
+from signhunter.track.features import det_arrays, stack_ranks
 from signhunter.track.images import image_loader, with_image_sizes
 from signhunter.track.motion import with_motion
 from signhunter.track.parallax import with_parallax
@@ -60,6 +65,7 @@ class TrackSummary:
     frames: int = 0
     single_frame_segments: int = 0
     stitched: int = 0
+    low_unpaired: int = 0  # low detections (TrackConfig.high_score) no track took: dropped
     skipped_images: list = field(default_factory=list)
     seconds: float = 0.0
 
@@ -76,6 +82,7 @@ class TrackSummary:
             "frames": self.frames,
             "single_frame_segments": self.single_frame_segments,
             "stitched": self.stitched,
+            "low_unpaired": self.low_unpaired,
             "skipped_images": len(self.skipped_images),
             "seconds": round(self.seconds, 3),
         }
@@ -187,11 +194,14 @@ def _assign(detections, config, load_image, progress, tracker, source):
         local = _segment_tracks(
             df.iloc[seg_rows], str(segment), config, load_image, tracker, summary, frame_done
         )
-        track_ids[seg_rows] = local + offset
+        track_ids[seg_rows] = np.where(local >= 0, local + offset, -1)
         offset += int(local.max()) + 1
         done += len(seg_rows)
-    out = df.copy()
-    out["track_id"] = pd.factorize(track_ids)[0].astype(np.int64)  # 0.. in order of start
+    kept = track_ids >= 0  # a low detection no track took is dropped (counted in the summary)
+    out = df[kept].reset_index(drop=True)
+    out["track_id"] = pd.factorize(track_ids[kept])[0].astype(np.int64)  # 0.. in order of start
+    if config.high_score > 0:  # which rows are low: condense places a sign by its high ones
+        out["low"] = _low_rows(df, config.high_score)[kept]
     summary.detections = len(out)
     summary.tracks = int(out["track_id"].nunique())
     summary.seconds = time.perf_counter() - start
@@ -199,21 +209,31 @@ def _assign(detections, config, load_image, progress, tracker, source):
 
 
 def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_done):
-    """Track ids (0.., a chain of stitched pieces under its first piece's) of one segment's
-    detections ``seg`` (sorted by frame): the frame-to-frame pass, assembly order kept, then
-    stitching. ``frame_done(detections done, tracks so far)`` after each frame."""
+    """Track ids (0.., a chain of stitched pieces under its first piece's id; -1 for a low
+    detection left unpaired, which the table drops) of one segment's detections ``seg``
+    (sorted by frame): the frame-to-frame pass, assembly order kept, the low detections'
+    second pairing, then stitching. ``frame_done(detections done, tracks so far)`` after each
+    frame."""
     frames = seg["frame"].to_numpy(np.int64)
     uniq = np.unique(frames)
     key = np.searchsorted(uniq, frames)
     dets = det_arrays(seg, tracker.classes, config.image_width, config.image_height, key)
-    frame_rows = {int(k): np.flatnonzero(key == k) for k in range(len(uniq))}
+    low = _low_rows(seg, config.high_score)
+    if low.any():  # a high box's place in a stack is among the high boxes of its frame alone
+        rank, size = stack_ranks(dets.box, np.where(low, key + len(uniq), key))
+        dets.stack_rank = np.where(low, dets.stack_rank, rank)
+        dets.stack_size = np.where(low, dets.stack_size, size)
+    # a frame's high detections: what is paired first, and what snapshots and motion read
+    frame_rows = {int(k): np.flatnonzero((key == k) & ~low) for k in range(len(uniq))}
+    low_rows = {int(k): np.flatnonzero((key == k) & low) for k in range(len(uniq))}
     images = seg["image"].to_numpy(object)
+    bounds = np.searchsorted(key, np.arange(len(uniq) + 1))  # frame k: rows bounds[k]:bounds[k+1]
 
     def load_frame(k):
         if load_image is None:
             return None
         try:
-            return load_image(segment, str(images[frame_rows[k][0]]))
+            return load_image(segment, str(images[bounds[k]]))
         except InputError as err:
             summary.skipped_images.append(str(err))
             return None
@@ -222,6 +242,32 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
     summary.segments += 1
     summary.frames += len(uniq)
     summary.single_frame_segments += int(len(uniq) == 1)
+
+    def pair_cost(tails, tail_frames, f, cur):
+        """The cost of continuing each tail with each of the rows ``cur`` at frame ``f``."""
+        cost = np.asarray(tracker.cost(tails, cur, ctx), np.float64)
+        cost = with_motion(
+            cost,
+            dets.box[tails],
+            tail_frames,
+            dets.box[cur],
+            lambda lf: dets.box[frame_rows[int(np.searchsorted(uniq, lf))]],
+            config.motion_weight,
+            config.motion_support,
+        )
+        cost = cost + config.gap_penalty * (f - tail_frames - 1)[:, None]
+        if config.parallax_gate:
+            cost = with_parallax(
+                cost,
+                dets.take(tails),
+                dets.take(cur),
+                config.parallax_slack_m,
+                config.parallax_range_factor,
+                config.parallax_tolerance_deg,
+                config.parallax_heading_jump_deg,
+            )
+        return cost
+
     # live tracks: parallel lists of track id, tail row, tail frame number
     live_id: list[int] = []
     live_tail: list[int] = []
@@ -231,35 +277,14 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
     next_id = 0
     for k, f in enumerate(uniq):
         cur = frame_rows[k]
-        groups = frame_assemblies(dets.box[cur]) if config.assemblies else None
         keep = [i for i, lf in enumerate(live_frame) if f - lf <= config.max_gap + 1]
         live_id = [live_id[i] for i in keep]
         live_tail = [live_tail[i] for i in keep]
         live_frame = [live_frame[i] for i in keep]
+        groups = frame_assemblies(dets.box[cur]) if config.assemblies and len(cur) else None
         rows, cols = np.zeros(0, np.int64), np.zeros(0, np.int64)
-        if live_tail:
-            cost = np.asarray(tracker.cost(np.asarray(live_tail), cur, ctx), np.float64)
-            cost = with_motion(
-                cost,
-                dets.box[live_tail],
-                np.asarray(live_frame),
-                dets.box[cur],
-                lambda lf: dets.box[frame_rows[int(np.searchsorted(uniq, lf))]],
-                config.motion_weight,
-                config.motion_support,
-            )
-            missed = f - np.asarray(live_frame) - 1
-            cost = cost + config.gap_penalty * missed[:, None]
-            if config.parallax_gate:
-                cost = with_parallax(
-                    cost,
-                    dets.take(live_tail),
-                    dets.take(cur),
-                    config.parallax_slack_m,
-                    config.parallax_range_factor,
-                    config.parallax_tolerance_deg,
-                    config.parallax_heading_jump_deg,
-                )
+        if live_tail and len(cur):
+            cost = pair_cost(np.asarray(live_tail), np.asarray(live_frame), f, cur)
             rows, cols = assign(cost, config.cutoff)
             if groups is not None:
                 tails = live_id.__getitem__
@@ -270,6 +295,7 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
             live_tail[r] = int(cur[c])
             live_frame[r] = int(f)
             matched.add(int(c))
+        waiting = [i for i, lf in enumerate(live_frame) if lf < f]  # live, left unpaired
         for c in range(len(cur)):
             if c not in matched:
                 local[cur[c]] = next_id
@@ -279,19 +305,82 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
                 next_id += 1
         if groups is not None:
             layout.record(local[cur], dets.box[cur], groups)
-        frame_done(int(cur[-1]) + 1, next_id)
-    if config.stitch_radius_m > 0:
-        local, joins = stitch_pieces(
-            local,
-            frames,
-            dets.lat,
-            dets.lon,
-            seg["forward_m"].to_numpy(np.float64),
-            dets.label,
-            seg["score"].to_numpy(np.float64),
+        if waiting and len(low_rows[k]):
+            tails = np.asarray([live_tail[i] for i in waiting])
+            both = np.concatenate([cur, low_rows[k]])  # the frame's motion votes on all boxes
+            cost = pair_cost(tails, np.asarray([live_frame[i] for i in waiting]), f, both)
+            rows, cols = assign(cost[:, len(cur) :], config.low_cutoff)
+            for r, c in zip(rows, cols, strict=True):
+                i = waiting[r]
+                local[low_rows[k][c]] = live_id[i]
+                live_tail[i] = int(low_rows[k][c])
+                live_frame[i] = int(f)
+        frame_done(int(bounds[k + 1]), next_id)
+    if config.low_backward and low.any():
+        _extend_back(local, frames, low_rows, uniq, dets, ctx, tracker, config)
+    summary.low_unpaired += int((local[low] < 0).sum())
+    kept = np.flatnonzero(~low)  # pieces are stitched by their high detections
+    if config.stitch_radius_m > 0 and len(kept):
+        before = local.copy()
+        local[kept], joins = stitch_pieces(
+            local[kept],
+            frames[kept],
+            dets.lat[kept],
+            dets.lon[kept],
+            seg["forward_m"].to_numpy(np.float64)[kept],
+            dets.label[kept],
+            seg["score"].to_numpy(np.float64)[kept],
             layout,
             config.stitch_radius_m,
             config.stitch_gap,
         )
         summary.stitched += joins
+        piece = dict(zip(before[kept].tolist(), local[kept].tolist(), strict=False))
+        taken = np.flatnonzero(low & (before >= 0))
+        local[taken] = [piece[int(t)] for t in before[taken]]
     return local
+
+
+def _low_rows(seg: pd.DataFrame, high_score: float) -> np.ndarray:
+    """Which rows of ``seg`` are low: their "a sign is here" score under ``high_score``."""
+    if high_score <= 0:
+        return np.zeros(len(seg), bool)
+    from signhunter.detect.stage import sign_here_score
+
+    return sign_here_score(seg).to_numpy(np.float64) < high_score
+
+
+def _extend_back(local, frames, low_rows, uniq, dets, ctx, tracker, config):
+    """Each track's start carried back through the low detections before it, in place: frame
+    by frame from the last, the unpaired low detections of a frame paired with the first
+    detections of the tracks that start at most ``max_gap + 1`` frames later (the tracker's
+    cost with the earlier detection first, the gap penalty and the parallax gate; no motion
+    term, which reads forward), at ``low_cutoff``. A far sign scores low until it is near, so
+    its first sightings come before the first high one."""
+    kept = np.flatnonzero(local >= 0)
+    heads: dict[int, int] = {}  # track id -> its first row
+    for r in kept[::-1]:
+        heads[int(local[r])] = int(r)
+    for k in range(len(uniq) - 1, -1, -1):
+        f = uniq[k]
+        cand = low_rows[k][local[low_rows[k]] < 0]
+        ids = [t for t, r in heads.items() if 0 < frames[r] - f <= config.max_gap + 1]
+        if not len(cand) or not ids:
+            continue
+        head_rows = np.asarray([heads[t] for t in ids])
+        cost = np.asarray(tracker.cost(cand, head_rows, ctx), np.float64)
+        cost = cost + config.gap_penalty * (frames[head_rows] - f - 1)[None, :]
+        if config.parallax_gate:
+            cost = with_parallax(
+                cost,
+                dets.take(cand),
+                dets.take(head_rows),
+                config.parallax_slack_m,
+                config.parallax_range_factor,
+                config.parallax_tolerance_deg,
+                config.parallax_heading_jump_deg,
+            )
+        rows, cols = assign(cost, config.low_cutoff)
+        for r, c in zip(rows, cols, strict=True):
+            local[cand[r]] = ids[c]
+            heads[ids[c]] = int(cand[r])

@@ -63,6 +63,9 @@ def test_track_assembly_and_stitch_options_reach_the_stage(scene):
         "motion_weight": 0.5,
         "motion_support": 4,
         "parallax_gate": False,
+        "high_score": 0.0,
+        "low_cutoff": 0.7,
+        "low_backward": True,
         "model": None,
     }
     r = run([*base, "-o", str(tmp / "b.parquet")])  # default: stitched back into one
@@ -73,6 +76,29 @@ def test_track_assembly_and_stitch_options_reach_the_stage(scene):
     assert r.exit_code != 0 and "stitch_gap must be >= 0" in r.output
     r = run([*base, "-o", str(tmp / "d.parquet"), "--motion-support", "1"])
     assert r.exit_code != 0 and "motion_support must be >= 2" in r.output
+
+
+def test_track_low_detections_options_reach_the_stage(scene):
+    tmp, det = scene
+    df = read_table(det, "detections")
+    df.loc[(df["frame"] == 1) & (df["label"] == "R1-1"), "score"] = 0.4  # A's middle box: low
+    df.loc[(df["frame"] == 0) & (df["label"] == "W1-1"), "score"] = 0.3  # B's first box: low
+    low = tmp / "low.parquet"
+    write_table(df, low, "detections", df.attrs["signhunter"])
+    base = ["track", str(low), "--method", "geometric", "--high-score", "0.5"]
+    r = run([*base, "-o", str(tmp / "a.parquet"), "--no-low-backward"])
+    assert r.exit_code == 0, r.output
+    t = read_table(tmp / "a.parquet", "tracks")
+    assert len(t) == 5 and list(t["low"]) == [False, True, False, False, False]
+    assert "1 low detection(s) under 0.5 joined no track" in r.output
+    meta = t.attrs["signhunter"]["track"]
+    assert (meta["high_score"], meta["low_cutoff"], meta["low_backward"]) == (0.5, 0.7, False)
+    r = run([*base, "-o", str(tmp / "b.parquet")])  # B's first box carried back into B
+    assert r.exit_code == 0, r.output
+    t = read_table(tmp / "b.parquet", "tracks")
+    assert len(t) == 6 and t["track_id"].nunique() == 2 and "low detection" not in r.output
+    r = run([*base, "-o", str(tmp / "c.parquet"), "--low-cutoff", "1.5"])
+    assert r.exit_code != 0 and "low_cutoff must be in [0, 1]" in r.output
 
 
 def test_track_learned_from_stdin_with_a_missing_image(scene, tmp_path):
