@@ -141,6 +141,22 @@ def test_run_with_an_unknown_sign_filter_fails_before_detecting(world, tmp_path)
     assert not (tmp_path / "r" / "detections.parquet").exists()
 
 
+def test_run_passes_the_high_score_on_to_track(world, tmp_path):
+    out = tmp_path / "low"
+    args = ["run", str(world), "-o", str(out), "--workers", "0", "--threads", "1"]
+    r = CliRunner().invoke(build_app(), [*args, "--high-score", "1.5"])
+    assert r.exit_code != 0 and "high_score must be in [0, 1]" in r.output
+    assert not (out / "detections.parquet").exists()
+    r = CliRunner().invoke(build_app(), [*args, "--score-threshold", "0.3", "--high-score", "0.5"])
+    assert r.exit_code == 0, r.output
+    t = tables.read_table(out / "tracks.parquet", "tracks")
+    assert t.attrs["signhunter"]["track"]["high_score"] == 0.5
+    here = t["det_score"] * t["sign_score"]
+    assert t["low"].any() and (t["low"] == (here < 0.5)).all()  # those under the high score
+    signs = tables.read_table(out / "signs.parquet", "signs")
+    assert signs["n_detections"].sum() <= int((~t["low"]).sum())  # placed by the high ones
+
+
 def test_run_on_data_without_truth_removes_an_earlier_runs_scores(world, tmp_path):
     """A second run into a folder, on data without annotations, left the first run's
     metrics.json, matches.parquet and report.html beside its new signs."""
