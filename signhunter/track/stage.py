@@ -256,17 +256,7 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
             config.motion_support,
         )
         cost = cost + config.gap_penalty * (f - tail_frames - 1)[:, None]
-        if config.parallax_gate:
-            cost = with_parallax(
-                cost,
-                dets.take(tails),
-                dets.take(cur),
-                config.parallax_slack_m,
-                config.parallax_range_factor,
-                config.parallax_tolerance_deg,
-                config.parallax_heading_jump_deg,
-            )
-        return cost
+        return _gated(cost, dets.take(tails), dets.take(cur), config)
 
     # live tracks: parallel lists of track id, tail row, tail frame number
     live_id: list[int] = []
@@ -341,6 +331,21 @@ def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_do
     return local
 
 
+def _gated(cost, a, b, config: TrackConfig) -> np.ndarray:
+    """``cost`` (a x b, a the earlier detections) with the parallax gate's refusals, when on."""
+    if not config.parallax_gate:
+        return cost
+    return with_parallax(
+        cost,
+        a,
+        b,
+        config.parallax_slack_m,
+        config.parallax_range_factor,
+        config.parallax_tolerance_deg,
+        config.parallax_heading_jump_deg,
+    )
+
+
 def _low_rows(seg: pd.DataFrame, high_score: float) -> np.ndarray:
     """Which rows of ``seg`` are low: their "a sign is here" score under ``high_score``."""
     if high_score <= 0:
@@ -370,16 +375,7 @@ def _extend_back(local, frames, low_rows, uniq, dets, ctx, tracker, config):
         head_rows = np.asarray([heads[t] for t in ids])
         cost = np.asarray(tracker.cost(cand, head_rows, ctx), np.float64)
         cost = cost + config.gap_penalty * (frames[head_rows] - f - 1)[None, :]
-        if config.parallax_gate:
-            cost = with_parallax(
-                cost,
-                dets.take(cand),
-                dets.take(head_rows),
-                config.parallax_slack_m,
-                config.parallax_range_factor,
-                config.parallax_tolerance_deg,
-                config.parallax_heading_jump_deg,
-            )
+        cost = _gated(cost, dets.take(cand), dets.take(head_rows), config)
         rows, cols = assign(cost, config.low_cutoff)
         for r, c in zip(rows, cols, strict=True):
             local[cand[r]] = ids[c]
