@@ -184,6 +184,7 @@ def _assign(detections, config, load_image, progress, tracker, source):
         return out, summary
     df = df.sort_values(["segment", "frame", "detection_id"], kind="stable").reset_index(drop=True)
     track_ids = np.full(len(df), -1, np.int64)
+    low = _low_rows(df, config.high_score)
     done, offset = 0, 0
     for segment, seg_rows in df.groupby("segment", sort=True).indices.items():
 
@@ -192,7 +193,14 @@ def _assign(detections, config, load_image, progress, tracker, source):
                 progress(_before + n, len(df), f"{_offset + tracks} tracks")
 
         local = _segment_tracks(
-            df.iloc[seg_rows], str(segment), config, load_image, tracker, summary, frame_done
+            df.iloc[seg_rows],
+            low[seg_rows],
+            str(segment),
+            config,
+            load_image,
+            tracker,
+            summary,
+            frame_done,
         )
         track_ids[seg_rows] = np.where(local >= 0, local + offset, -1)
         offset += int(local.max()) + 1
@@ -201,33 +209,33 @@ def _assign(detections, config, load_image, progress, tracker, source):
     out = df[kept].reset_index(drop=True)
     out["track_id"] = pd.factorize(track_ids[kept])[0].astype(np.int64)  # 0.. in order of start
     if config.high_score > 0:  # which rows are low: condense places a sign by its high ones
-        out["low"] = _low_rows(df, config.high_score)[kept]
+        out["low"] = low[kept]
     summary.detections = len(out)
     summary.tracks = int(out["track_id"].nunique())
     summary.seconds = time.perf_counter() - start
     return out, summary
 
 
-def _segment_tracks(seg, segment, config, load_image, tracker, summary, frame_done):
+def _segment_tracks(seg, low, segment, config, load_image, tracker, summary, frame_done):
     """Track ids (0.., a chain of stitched pieces under its first piece's id; -1 for a low
     detection left unpaired, which the table drops) of one segment's detections ``seg``
-    (sorted by frame): the frame-to-frame pass, assembly order kept, the low detections'
-    second pairing, then stitching. ``frame_done(detections done, tracks so far)`` after each
-    frame."""
+    (sorted by frame; ``low``: which of them are low): the frame-to-frame pass, assembly
+    order kept, the low detections' second pairing, then stitching. ``frame_done(detections
+    done, tracks so far)`` after each frame."""
     frames = seg["frame"].to_numpy(np.int64)
     uniq = np.unique(frames)
     key = np.searchsorted(uniq, frames)
     dets = det_arrays(seg, tracker.classes, config.image_width, config.image_height, key)
-    low = _low_rows(seg, config.high_score)
     if low.any():  # a high box's place in a stack is among the high boxes of its frame alone
         rank, size = stack_ranks(dets.box, np.where(low, key + len(uniq), key))
         dets.stack_rank = np.where(low, dets.stack_rank, rank)
         dets.stack_size = np.where(low, dets.stack_size, size)
-    # a frame's high detections: what is paired first, and what snapshots and motion read
-    frame_rows = {int(k): np.flatnonzero((key == k) & ~low) for k in range(len(uniq))}
-    low_rows = {int(k): np.flatnonzero((key == k) & low) for k in range(len(uniq))}
-    images = seg["image"].to_numpy(object)
     bounds = np.searchsorted(key, np.arange(len(uniq) + 1))  # frame k: rows bounds[k]:bounds[k+1]
+    spans = [np.arange(bounds[k], bounds[k + 1]) for k in range(len(uniq))]
+    # a frame's high detections: what is paired first, and what snapshots and motion read
+    frame_rows = {k: rows[~low[rows]] for k, rows in enumerate(spans)}
+    low_rows = {k: rows[low[rows]] for k, rows in enumerate(spans)}
+    images = seg["image"].to_numpy(object)
 
     def load_frame(k):
         if load_image is None:
@@ -346,13 +354,13 @@ def _gated(cost, a, b, config: TrackConfig) -> np.ndarray:
     )
 
 
-def _low_rows(seg: pd.DataFrame, high_score: float) -> np.ndarray:
-    """Which rows of ``seg`` are low: their "a sign is here" score under ``high_score``."""
+def _low_rows(df: pd.DataFrame, high_score: float) -> np.ndarray:
+    """Which rows of ``df`` are low: their "a sign is here" score under ``high_score``."""
     if high_score <= 0:
-        return np.zeros(len(seg), bool)
+        return np.zeros(len(df), bool)
     from signhunter.detect.stage import sign_here_score
 
-    return sign_here_score(seg).to_numpy(np.float64) < high_score
+    return sign_here_score(df).to_numpy(np.float64) < high_score
 
 
 def _extend_back(local, frames, low_rows, uniq, dets, ctx, tracker, config):
