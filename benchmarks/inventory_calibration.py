@@ -15,13 +15,17 @@ true positives:
 - ``facing_model``, by the median facing error;
 - ``post_radius_m``, ``post_min_overlap`` and ``post_max_against`` together, then
   ``post_range_gap``, then ``post_max_drift``, then ``post_min_shared`` (each: ties to off,
-  then to the limit that refuses the fewest joins), by the post grouping accuracy;
+  then to the limit that refuses the fewest joins), then ``post_radius_unakin_m`` with
+  ``post_min_together_unakin`` (the stricter join of two signs whose labels are not akin;
+  ties to the pair that refuses the fewest joins), by the post grouping accuracy;
 - ``gps_sigma_m`` and ``ellipse_scale`` (the covariance is ``k (own + g^2 I)``): the GPS share
   ``k g^2`` is held at the camera's own GPS error on the worlds (the mean square, per axis, of
   the recorded-minus-true camera offset averaged over the frames that boxed each truth sign,
   ``benchmarks.position_error``); ``k`` is the one that puts a target share of the pooled TPs
   in their 90 % ellipse, the target (0.88-0.95) the one that puts the most worlds inside the
-  issue's band of 0.85-0.95 (ties: the target nearest 0.9, then the lower). A world's GPS
+  issue's band of 0.85-0.95 (ties: the target nearest 0.9, then the lower), each world's
+  coverage measured anew at each target's constants (a post's shared position leans on its
+  members' covariances, so the d^2 of a post's signs does not scale as ``1 / k``). A world's GPS
   bias is shared by all of its signs, so one world's coverage strays far from the pooled one,
   most often below it: the band is met world by world, not in the pool.
 
@@ -64,6 +68,8 @@ POST_RANGE_GAPS = (0.0, 0.25, 0.35, 0.5, 0.75)
 POST_AGAINST = (1.0, 0.67, 0.5, 0.34, 0.0)
 POST_DRIFTS = (0.0, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
 POST_SHARED = (0.0, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0)
+POST_RADII_UNAKIN = (0.0, 3.0, 4.0, 5.0, 6.0, 8.0)
+POST_TOGETHER_UNAKIN = (0.5, 0.75, 1.0)
 GPS_SIGMAS = tuple(np.arange(2.0, 8.01, 0.25).round(2).tolist())
 ELLIPSE_TARGETS = (0.88, 0.89, 0.9, 0.91, 0.92, 0.93, 0.94, 0.95)
 ELLIPSE_BAND = (0.85, 0.95)  # issue 13: a world's 90 % ellipse coverage
@@ -195,6 +201,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name} {c:.2f}: grouping {_f(cuts[c])}")
         chosen = replace(chosen, **{name: best_cut(cuts, least=least)})
         figures["post_grouping_accuracy"] = cuts[getattr(chosen, name)]
+    unakin = {}
+    for r in POST_RADII_UNAKIN:
+        for t in POST_TOGETHER_UNAKIN:
+            p = replace(chosen, post_radius_unakin_m=r, post_min_together_unakin=t)
+            unakin[(r, t)] = score(p)["post_grouping_accuracy"]
+            print(f"post_radius_unakin_m {r:4.1f} together {t:.2f}: grouping {_f(unakin[r, t])}")
+    r, t = best_unakin(unakin)
+    chosen = replace(chosen, post_radius_unakin_m=r, post_min_together_unakin=t)
+    figures["post_grouping_accuracy"] = unakin[r, t]
     chosen = replace(chosen, **_ellipse(worlds, chosen, figures))
     final = score(chosen)
     keys = ("ellipse_coverage_50", "ellipse_coverage_90", "side_accuracy", "label_accuracy")
@@ -231,6 +246,16 @@ def best_cut(scores: dict[float, float | None], least: bool = False) -> float:
     return max(scores, key=lambda c: (scores[c] is not None, scores[c] or 0.0, c == 0, sign * c))
 
 
+def best_unakin(scores: dict[tuple[float, float], float | None]) -> tuple[float, float]:
+    """The ``(post_radius_unakin_m, post_min_together_unakin)`` of the best score; ties to the
+    pair that refuses the fewest joins: no radius (0), then the widest, then the lowest share.
+    A missing score (None) ranks last."""
+    return max(
+        scores,
+        key=lambda k: (scores[k] is not None, scores[k] or 0.0, k[0] == 0, k[0], -k[1]),
+    )
+
+
 def gps_share(offsets: pd.DataFrame) -> float:
     """The camera's GPS error per axis (m^2): the mean of ``(gps_e^2 + gps_n^2) / 2``."""
     return float(((offsets["gps_e"] ** 2 + offsets["gps_n"] ** 2) / 2).mean())
@@ -241,17 +266,25 @@ def choose_ellipse(
     share: float,
     targets=ELLIPSE_TARGETS,
     band=ELLIPSE_BAND,
+    rescore=None,
 ) -> tuple[dict, list[dict]]:
     """``(chosen, rows)``: per target share of the pooled TPs inside the 90 % ellipse, the
     ``g`` (a key of ``d2``: each world's unscaled d^2 at that GPS sigma) whose ``k g^2`` comes
     nearest ``share``, its scale ``k``, the worlds' coverage and how many lie inside ``band``;
-    ``chosen`` the row with the most inside, ties to the target nearest 0.9, then the lower."""
+    ``chosen`` the row with the most inside, ties to the target nearest 0.9, then the lower.
+
+    The coverage is ``d2 / k``'s, or ``rescore(g, k)``'s (each world's coverage measured with
+    those constants) where given: a post's shared position is weighted by its members'
+    covariances, so its d^2 is not quite the unscaled one over ``k``."""
     rows = []
     for target in targets:
         scales = {g: float(np.quantile(np.concatenate(d2[g]), target) / CHI2_2[90]) for g in d2}
         g = min(scales, key=lambda g: (abs(scales[g] * g * g - share), g))
         k = scales[g]
-        cover = [float((x / k <= CHI2_2[90]).mean()) for x in d2[g]]
+        if rescore is None:
+            cover = [float((x / k <= CHI2_2[90]).mean()) for x in d2[g]]
+        else:
+            cover = [float(c) for c in rescore(g, k)]
         inside = sum(band[0] <= c <= band[1] for c in cover)
         rows.append({"target": target, "g": g, "k": k, "coverage": cover, "inside": inside})
     chosen = max(rows, key=lambda r: (r["inside"], -abs(r["target"] - 0.9), -r["target"]))
@@ -267,7 +300,12 @@ def _ellipse(worlds, chosen: InventoryParams, figures: dict) -> dict:
     for g in GPS_SIGMAS:
         per = [pooled([w.score(replace(chosen, gps_sigma_m=g, ellipse_scale=1.0))]) for w in worlds]
         d2[g] = [r["d2"] for r in per]
-    best, rows = choose_ellipse(d2, share)
+
+    def rescore(g: float, k: float) -> list[float]:
+        p = replace(chosen, gps_sigma_m=g, ellipse_scale=round(k, 4))
+        return [pooled([w.score(p)])["ellipse_coverage_90"] for w in worlds]
+
+    best, rows = choose_ellipse(d2, share, rescore=rescore)
     for r in rows:
         print(
             f"target {r['target']:.2f}: gps_sigma_m {r['g']:.2f}, ellipse_scale {r['k']:.4f} "

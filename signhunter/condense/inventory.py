@@ -107,6 +107,11 @@ class InventoryParams:
     # the least share of the less-seen member's frames that both were detected in (0: not
     # checked)
     post_min_shared: float = 0.0
+    # two signs whose labels are not akin in the catalogue (not one code, not partners, not
+    # one family: posts.akin) join only within this radius (0: the post radius) and when
+    # stacked or side by side in at least this share of their shared frames (0.5: as any pair)
+    post_radius_unakin_m: float = 0.0
+    post_min_together_unakin: float = 0.5
 
     def __post_init__(self) -> None:
         if self.facing_model not in FACING_MODELS:
@@ -117,7 +122,7 @@ class InventoryParams:
             v = getattr(self, f.name)
             if f.name not in ("facing_model", "side_model") and not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{f.name} must be a finite number >= 0, got {v!r}")
-        for name in ("post_max_against", "post_min_shared"):
+        for name in ("post_max_against", "post_min_shared", "post_min_together_unakin"):
             if getattr(self, name) > 1:
                 raise ValueError(f"{name} must be a share in [0, 1], got {getattr(self, name)!r}")
 

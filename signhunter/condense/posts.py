@@ -29,6 +29,16 @@ Beyond the paper. Two condensed signs of one segment are on one post when
   pixels high, a box over two stacked plates) drift as much on one post as on two: on
   data/val6 every limit from 0.1 to 0.4 lowered the post grouping.
 
+Two signs whose labels are not akin (:func:`akin`: not one code, not catalogue partners such
+as a route shield and its plaque, not one family) are held to more: they join only within
+``post_radius_unakin_m`` (0: the post radius) and when stacked or side by side in at least
+``post_min_together_unakin`` of their shared frames (under it they count as seen apart). Of the
+truth signs of data/train within 12 m of each other, a pair of labels not akin stands on one
+post 222 times and on two posts 456 times, an akin pair 897 and 351 times; and most wrong
+joins of the grouping before these limits were pairs not akin on posts 4-9 m apart (a route
+marker beside a warning sign, a mile marker beside a curve sign). A code the catalogue does
+not know (a real photograph's ``gtsdb-12``) is akin to every code.
+
 Posts grow from such pairs, the nearest first (union-find), but a pair joins two groups only
 when their members were seen apart rarely enough: of the pairs across the two groups that lie
 within the radius and shared a frame, those not stacked or side by side in most of their
@@ -44,12 +54,13 @@ centre, then by sign id. A sign alone is its own post, slot 0. ``post_id`` numbe
 in the order of their first sign in the table (segment, first frame), from 0. The side-by-side
 relation and the left-first order were chosen on data/val and data/val2, the share of pairs
 seen apart, the range and size checks and the share of shared frames (all three off as
-shipped) and the radius on data/val-val7 (docs/results.md, "The inventory's constants on seven
-worlds").
+shipped), the radius and the two limits of labels not akin on data/val-val7
+(docs/results.md, "The inventory's constants on seven worlds", "Posts of labels not akin").
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -67,6 +78,7 @@ def _boxes(tracks: pd.DataFrame, ids: np.ndarray) -> dict[int, pd.DataFrame]:
 
 
 ROW_REACH = 2.5  # side by side: centres under this many widths apart
+MIN_TOGETHER = 0.5  # of the shared frames, stacked or side by side: on one post
 
 
 def size_drift(a: pd.DataFrame, b: pd.DataFrame) -> float:
@@ -134,9 +146,11 @@ def on_one_post(
     range_gap: float = 0.0,
     max_drift: float = 0.0,
     min_shared: float = 0.0,
+    min_together: float = 0.5,
 ) -> PairVerdict:
-    """Whether boxes ``a`` and ``b`` (per frame) are stacked or side by side in most shared
-    frames (:func:`stacked_frames`); and, ``min_shared`` > 0, detected together in at least
+    """Whether boxes ``a`` and ``b`` (per frame) are stacked or side by side in at least
+    ``min_together`` of their shared frames (:func:`stacked_frames`; under it they were seen
+    apart); and, ``min_shared`` > 0, detected together in at least
     that share of the frames of the one with fewer; and, ``range_gap`` > 0 with a
     ``forward_m`` column, at ranges whose median relative difference in those frames is at most
     ``range_gap``; and, ``max_drift`` > 0, with a :func:`size_drift` over those frames of at
@@ -149,7 +163,7 @@ def on_one_post(
     ca, cb = _columns(a), _columns(b)
     column, row = _relation(ca, cb, min_overlap)
     both = column | row
-    if both.sum() * 2 < len(shared):
+    if both.sum() < min_together * len(shared):
         return PairVerdict(False, True, 0)
     if len(shared) < min_shared * min(n_a, n_b):
         return PairVerdict(False, False, 0)
@@ -178,6 +192,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
     links: list[tuple[float, int, int]] = []  # (distance, i, j): the pairs on one post
     lat = signs["lat"].to_numpy(np.float64)
     lon = signs["lon"].to_numpy(np.float64)
+    labels = signs["label"].astype(str).to_numpy()
     for idx in signs.groupby(signs["segment"].astype(str), sort=False).indices.values():
         if len(idx) < 2:
             continue
@@ -186,6 +201,9 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
             i, j = int(idx[a]), int(idx[b])
             if d[a, b] > params.post_radius_m or ids[i] not in boxes or ids[j] not in boxes:
                 continue
+            kin = akin(labels[i], labels[j])
+            if not kin and 0 < params.post_radius_unakin_m < d[a, b]:
+                continue
             verdict = on_one_post(
                 boxes[ids[i]],
                 boxes[ids[j]],
@@ -193,6 +211,7 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
                 params.post_range_gap,
                 params.post_max_drift,
                 params.post_min_shared,
+                MIN_TOGETHER if kin else max(MIN_TOGETHER, params.post_min_together_unakin),
             )
             if verdict.together:
                 links.append((float(d[a, b]), i, j))
@@ -211,6 +230,25 @@ def group_posts(tracks: pd.DataFrame, signs: pd.DataFrame, params) -> tuple[np.n
         for k, i in enumerate(order):
             slot[i] = k
     return post_id, slot
+
+
+def akin(a: str, b: str) -> bool:
+    """Whether labels ``a`` and ``b`` are akin: one code, catalogue partners (a route shield and
+    its plaque) or one family; a code the catalogue does not know is akin to every code."""
+    if a == b:
+        return True
+    known = _catalogue()
+    ca, cb = known.get(a), known.get(b)
+    if ca is None or cb is None:
+        return True
+    return b in ca.partners or a in cb.partners or ca.family == cb.family
+
+
+@lru_cache(maxsize=1)
+def _catalogue() -> dict:
+    from signhunter.synth.catalogue import catalogue
+
+    return {c.code: c for c in catalogue()}
 
 
 def _join(n: int, links, together, apart, max_apart: float) -> list[list[int]]:

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.inventory_calibration import best_cut, choose_ellipse, gps_share
+from benchmarks.inventory_calibration import best_cut, best_unakin, choose_ellipse, gps_share
 from signhunter.evaluate.inventory import CHI2_2
 
 CHI = CHI2_2[90]  # -2 ln 0.1: a d^2 of CHI lies on the 90 % ellipse
@@ -44,6 +44,32 @@ def test_worlds_inside_the_band_tie_to_the_target_nearest_0_9():
     chosen, rows = choose_ellipse({1.0: [a, b]}, share=1.0, targets=(0.5, 0.9), band=(0.75, 1.0))
     assert [r["inside"] for r in rows] == [2, 2]
     assert chosen["target"] == 0.9
+
+
+def test_the_coverage_measured_anew_decides_where_given():
+    # as above, but measured end to end target 0.9 puts b at 0.7, out of the band, while 0.5
+    # keeps both inside: 0.5 is chosen; rescore sees each row's g and k
+    a, b = CHI * np.array([1.0, 1, 1, 1, 4]), CHI * np.full(5, 2.0)
+    seen = []
+
+    def rescore(g, k):
+        seen.append((g, round(k, 6)))
+        return [0.8, 0.7] if k > 2.1 else [0.8, 1.0]
+
+    chosen, rows = choose_ellipse(
+        {1.0: [a, b]}, share=1.0, targets=(0.5, 0.9), band=(0.75, 1.0), rescore=rescore
+    )
+    assert seen == [(1.0, 2.0), (1.0, 2.2)]
+    assert [r["inside"] for r in rows] == [2, 1]
+    assert chosen["target"] == 0.5
+
+
+def test_the_limits_of_labels_not_akin_tie_to_the_fewest_refusals():
+    scores = {(0.0, 0.5): 0.90, (4.0, 1.0): 0.92, (6.0, 0.75): 0.91, (6.0, 1.0): 0.92}
+    assert best_unakin(scores) == (6.0, 1.0)  # the widest radius of the best
+    assert best_unakin({(0.0, 0.5): 0.92, (4.0, 0.75): 0.92}) == (0.0, 0.5)  # off wins a tie
+    assert best_unakin({(4.0, 0.75): 0.92, (4.0, 1.0): 0.92}) == (4.0, 0.75)  # the lower share
+    assert best_unakin({(0.0, 0.5): None, (4.0, 1.0): 0.5}) == (4.0, 1.0)
 
 
 def test_a_checks_limit_ties_to_off_then_to_the_widest():

@@ -18,7 +18,7 @@ from signhunter.condense.inventory import (
     share_post_positions,
     sign_fields,
 )
-from signhunter.condense.posts import PairVerdict, group_posts, on_one_post, size_drift
+from signhunter.condense.posts import PairVerdict, akin, group_posts, on_one_post, size_drift
 from signhunter.condense.stage import condense
 from signhunter.errors import ModelError
 from signhunter.geo import local_en_inverse
@@ -115,7 +115,11 @@ def _signs(tracks: pd.DataFrame, positions: dict[int, tuple[float, float]]) -> p
     rows = []
     for tid, (e, n) in positions.items():
         lat, lon = local_en_inverse(LAT0, LON0, e, n)
-        rows.append({"sign_id": tid, "segment": "seg", "lat": float(lat), "lon": float(lon)})
+        mine = tracks[tracks["track_id"] == tid] if len(tracks) else tracks
+        label = str(mine["label"].iloc[0]) if len(mine) else "R1-1"
+        rows.append(
+            {"sign_id": tid, "segment": "seg", "label": label, "lat": float(lat), "lon": float(lon)}
+        )
     return pd.DataFrame(rows)
 
 
@@ -269,6 +273,61 @@ def test_a_pair_is_together_apart_or_neither():
     assert on_one_post(a, later, 0.7) == PairVerdict(False, False, 0)
 
 
+def test_labels_are_akin_by_code_partners_or_family():
+    assert akin("R1-1", "R1-1")
+    assert akin("R1-1", "D3-1") and akin("D3-1", "R1-1")  # catalogue partners (either way)
+    assert akin("D10-2", "D10-3")  # one family (guide)
+    assert not akin("M1-4", "W1-8")  # a route marker and a warning sign
+    assert akin("gtsdb-12", "W1-8")  # a code the catalogue does not know: no doubt raised
+
+
+def test_a_pair_stacked_in_few_of_its_shared_frames_is_apart_at_a_higher_share():
+    # g over h in frames 0 and 1, h 400 px to the right in frame 2: stacked in 2 of 3 shared
+    # frames, together at the usual half (2 >= 0.5 * 3) and at 2/3, apart at 0.75 or all
+    g = _squares([20, 22, 24])
+    h = _squares([10, 11, 12], top=200)
+    h.loc[2, ["x1", "x2"]] = h.loc[2, ["x1", "x2"]] + 400.0
+    for share in (0.5, 2 / 3):
+        assert on_one_post(g, h, 0.7, min_together=share).together
+    for share in (0.75, 1.0):
+        assert on_one_post(g, h, 0.7, min_together=share) == PairVerdict(False, True, 0)
+
+
+def _stacked_pair(make_track, labels, north_m, beside_in_last=False):
+    """Sign 1 over sign 2 in three frames (or beside it in the last), 3 m apart north."""
+    cams = [(0, -30), (0, -20), (0, -10)]
+    t = [
+        make_track(cams, (3, 0), track_id=k, first_detection_id=10 * k, labels=[lab] * 3)
+        for k, lab in zip((1, 2), labels, strict=True)
+    ]
+    t[1][["y1", "y2"]] = np.float32([130, 150])
+    if beside_in_last:
+        t[1].loc[2, ["x1", "x2"]] = np.float32([400, 420])
+    tracks = pd.concat(t, ignore_index=True)
+    return tracks, _signs(tracks, {1: (3, 0), 2: (3, north_m)})
+
+
+def test_signs_of_labels_not_akin_join_only_nearer_and_stacked_more(make_track):
+    # a route marker over a warning sign 3 m apart: one post at a 12 m radius; a radius of 2 m
+    # for labels not akin parts them, 4 m does not; a route marker over its partner M3-2 (akin)
+    # keeps its post at 2 m
+    unakin, kin = ("M1-4", "W1-8"), ("M1-4", "M3-2")
+
+    def posts(labels, beside=False, **kw):
+        tracks, signs = _stacked_pair(make_track, labels, 3.0, beside)
+        return group_posts(tracks, signs, InventoryParams(post_radius_m=12.0, **kw))[0].tolist()
+
+    assert posts(unakin) == [0, 0]
+    assert posts(unakin, post_radius_unakin_m=2.0) == [0, 1]
+    assert posts(unakin, post_radius_unakin_m=4.0) == [0, 0]
+    assert posts(kin, post_radius_unakin_m=2.0) == [0, 0]
+    # beside each other in the last frame: stacked in 2 of 3, enough for any pair at the usual
+    # half, not for labels not akin that must be stacked in every shared frame
+    assert posts(unakin, beside=True) == [0, 0]
+    assert posts(unakin, beside=True, post_min_together_unakin=1.0) == [0, 1]
+    assert posts(kin, beside=True, post_min_together_unakin=1.0) == [0, 0]
+
+
 def test_a_pair_detected_together_in_few_of_its_frames_is_not_linked():
     # c in frames 0-4, d in frames 3-7, over it in the two they share (3 and 4): 2 shared of
     # the 5 frames of the less-seen one (either: 5 each), a share of 0.4. At a least share of
@@ -398,6 +457,11 @@ def test_the_shipped_parameters_load_and_a_bad_file_is_named(tmp_path):
         ("post_radius_m", float("nan"), "post_radius_m must be a finite number >= 0, got nan"),
         ("post_max_drift", -0.2, "post_max_drift must be a finite number >= 0, got -0.2"),
         ("post_min_shared", 1.25, r"post_min_shared must be a share in \[0, 1\], got 1.25"),
+        (
+            "post_min_together_unakin",
+            1.5,
+            r"post_min_together_unakin must be a share in \[0, 1\], got 1.5",
+        ),
     ],
 )
 def test_parameters_out_of_range_are_refused_naming_the_field(field, value, message):
