@@ -109,7 +109,8 @@ class InventoryParams:
     post_min_shared: float = 0.0
     # two signs whose labels are not akin in the catalogue (not one code, not partners, not
     # one family: posts.akin) join only within this radius (0: the post radius) and when
-    # stacked or side by side in at least this share of their shared frames (0.5: as any pair)
+    # stacked or side by side in at least this share of their shared frames (0.5 or less: as
+    # any pair)
     post_radius_unakin_m: float = 0.0
     post_min_together_unakin: float = 0.5
 

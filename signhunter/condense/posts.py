@@ -146,7 +146,7 @@ def on_one_post(
     range_gap: float = 0.0,
     max_drift: float = 0.0,
     min_shared: float = 0.0,
-    min_together: float = 0.5,
+    min_together: float = MIN_TOGETHER,
 ) -> PairVerdict:
     """Whether boxes ``a`` and ``b`` (per frame) are stacked or side by side in at least
     ``min_together`` of their shared frames (:func:`stacked_frames`; under it they were seen
