@@ -3,6 +3,7 @@
     .venv/bin/python -m benchmarks.sign_filters TRACKS:TRUTH[,TRUTH...] [TRACKS:TRUTH ...]
         [--folds 6 | --by-world]
         [--features log_detections,mean_score,...] [--l2 1.0] [--seed 0]
+        [--model logistic|boosted]
 
 Each ``TRACKS`` is a tracks table (``signhunter track``) of annotated segments that no model
 was trained on and ``TRUTH`` the folder(s) holding those segments (comma-separated). The
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from signhunter.condense.confidence import FEATURES, fit_confidence
+from signhunter.condense.confidence import FEATURES, MODEL_TYPES, fit_confidence
 from signhunter.condense.confidence_fit import labelled_signs
 from signhunter.condense.config import CondenseConfig
 from signhunter.condense.stage import condense
@@ -67,6 +68,7 @@ def main() -> None:
     ap.add_argument("--features", default=",".join(FEATURES))
     ap.add_argument("--l2", type=float, default=1.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--model", choices=MODEL_TYPES, default=MODEL_TYPES[0])
     args = ap.parse_args()
     names = args.features.split(",")
     items = segments_of(args.pairs)
@@ -99,6 +101,7 @@ def main() -> None:
             sum(labelled[i].n_truth for i in train),
             l2=args.l2,
             names=names,
+            model_type=args.model,
         )
         thresholds.append(model.threshold)
         for i in test:
@@ -111,7 +114,8 @@ def main() -> None:
                     per_world[world] += (m["tp"], m["fp"], m["fn"])
     print(
         f"{len(items)} segments, {sum(s.n_truth for s in labelled)} truth signs, "
-        f"{len(folds)} folds{' (one per world)' if args.by_world else ''}; features: "
+        f"{len(folds)} folds{' (one per world)' if args.by_world else ''}; {args.model} model; "
+        "features: "
         f"{', '.join(names)}; fitted thresholds " + ", ".join(f"{t:.2f}" for t in thresholds)
     )
     print("\n| sign filter | F1 | TP | FP | FN |\n|---|---|---|---|---|")

@@ -33,7 +33,29 @@ def train_confidence_command(
     radius: float = typer.Option(
         15.0, "--radius", help="A sign within this many metres of a truth sign is true."
     ),
-    l2: float = typer.Option(1.0, "--l2", help="Ridge penalty on the standardised weights."),
+    model: str = typer.Option(
+        "logistic",
+        "--model",
+        help="The kind of model: logistic (one weight per cue) or boosted (small trees over the "
+        "cues together; docs/condense.md).",
+    ),
+    l2: float = typer.Option(
+        1.0,
+        "--l2",
+        help="Ridge penalty: on the standardised weights (logistic), on the leaf values (boosted).",
+    ),
+    trees: int | None = typer.Option(
+        None, "--trees", help="--model boosted: boosting rounds (default 300)."
+    ),
+    learning_rate: float | None = typer.Option(
+        None, "--learning-rate", help="--model boosted: the shrinkage of each tree (default 0.02)."
+    ),
+    max_leaves: int | None = typer.Option(
+        None, "--max-leaves", help="--model boosted: leaves per tree (default 8)."
+    ),
+    min_leaf: int | None = typer.Option(
+        None, "--min-leaf", help="--model boosted: the fewest signs in a leaf (default 30)."
+    ),
     features: str | None = typer.Option(
         None,
         "--features",
@@ -44,16 +66,17 @@ def train_confidence_command(
         _D.stitch_radius_m, "--stitch-radius", help="As `condense --stitch-radius`."
     ),
 ) -> None:
-    """Fit the logistic model of a sign's confidence (docs/condense.md) to the signs condensed
-    from annotated tracks, each labelled by a strongest-first matching to the truth, and
-    choose the threshold of best F1 over them."""
+    """Fit the model of a sign's confidence (docs/condense.md), logistic or boosted trees, to
+    the signs condensed from annotated tracks, each labelled by a strongest-first matching to
+    the truth, and choose the threshold of best F1 over them (for trees, over predictions made
+    out of sample)."""
     params = dict(locals())
     from dataclasses import replace
 
     from rich.markup import escape
 
     from signhunter.cli.evaluate_cmd import load_truth
-    from signhunter.condense.confidence import FEATURES, save_confidence
+    from signhunter.condense.confidence import FEATURES, MODEL_TYPES, save_confidence
     from signhunter.condense.confidence_fit import (
         labelled_signs,
         train_confidence,
@@ -67,6 +90,9 @@ def train_confidence_command(
     EvaluateConfig(radius_m=radius)  # a radius that is not a positive number fails here
     if not l2 >= 0:
         raise ConfigError(f"--l2 must be >= 0, got {l2}")
+    if model not in MODEL_TYPES:
+        raise ConfigError(f"--model: unknown {model!r}: expected one of {', '.join(MODEL_TYPES)}")
+    boosting = boosting_params(model, l2, trees, learning_rate, max_leaves, min_leaf)
     if truth and len(truth) != len(paths):
         raise InputError(
             f"{len(truth)} --truth folder(s) for {len(paths)} tracks table(s): give one per "
@@ -105,15 +131,42 @@ def train_confidence_command(
         sets.append(labelled)
     try:
         provenance = {"command": training_command("confidence", paths, params)}
-        model = train_confidence(sets, l2=l2, names=names, provenance=provenance)
+        fitted = train_confidence(
+            sets, l2=l2, names=names, provenance=provenance, model_type=model, boosting=boosting
+        )
     except ValueError as err:
         raise InputError(str(err), ", ".join(map(str, paths))) from None
-    figures = training_figures(sets, model)
-    model.provenance.update({**figures, "radius_m": radius})
-    where = save_confidence(model, out)
+    figures = training_figures(sets, fitted)
+    fitted.provenance.update({**figures, "radius_m": radius})
+    where = save_confidence(fitted, out)
     console.print(
-        f"confidence model from {figures['signs']} signs ({figures['true_signs']} true, "
-        f"{figures['truth_signs']} truth signs): threshold {model.threshold:.3f}, F1 over these "
+        f"{model} confidence model from {figures['signs']} signs ({figures['true_signs']} true, "
+        f"{figures['truth_signs']} truth signs): threshold {fitted.threshold:.3f}, F1 over these "
         f"signs {figures['f1_all_signs']:.3f} -> {figures['f1_at_threshold']:.3f} -> "
         f"{escape(str(where))}"
     )
+
+
+def boosted_options_given(trees, learning_rate, max_leaves, min_leaf) -> list[str]:
+    names = ("--trees", "--learning-rate", "--max-leaves", "--min-leaf")
+    values = (trees, learning_rate, max_leaves, min_leaf)
+    return [n for n, v in zip(names, values, strict=True) if v is not None]
+
+
+def boosting_params(model: str, l2: float, trees, learning_rate, max_leaves, min_leaf):
+    """The trees' parameters for ``--model boosted`` (the options given over the defaults);
+    None for the logistic model, which a tree option given beside it is an error for."""
+    from signhunter.condense.trees import BoostingParams
+    from signhunter.errors import ConfigError
+
+    given = boosted_options_given(trees, learning_rate, max_leaves, min_leaf)
+    if model != "boosted":
+        if given:
+            raise ConfigError(f"{given[0]} is an option of --model boosted, not --model {model}")
+        return None
+    values = {"n_trees": trees, "learning_rate": learning_rate, "max_leaves": max_leaves}
+    values |= {"min_leaf": min_leaf, "l2": l2}
+    try:
+        return BoostingParams(**{k: v for k, v in values.items() if v is not None})
+    except ValueError as err:
+        raise ConfigError(str(err)) from None

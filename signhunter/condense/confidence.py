@@ -35,9 +35,11 @@ KIND = "confidence"  # its header's kind (signhunter.modelio)
 __all__ = [
     "FEATURES",
     "KIND",
+    "MODEL_TYPES",
     "NEAREST_CAP_M",
     "ConfidenceModel",
     "best_threshold",
+    "confidence_from_dict",
     "default_confidence_path",
     "fit_confidence",
     "kept_f1",
@@ -153,6 +155,9 @@ def _sigmoid(z: np.ndarray) -> np.ndarray:
     return np.exp(-np.logaddexp(0.0, -z))
 
 
+MODEL_TYPES = ("logistic", "boosted")  # the kinds of confidence model; the first the default
+
+
 def fit_confidence(
     features: pd.DataFrame,
     is_true: np.ndarray,
@@ -160,8 +165,15 @@ def fit_confidence(
     l2: float = 1.0,
     names: Sequence[str] | None = None,
     provenance: dict | None = None,
-) -> ConfidenceModel:
-    """Fit the logistic model to signs labelled true (``is_true``) or false, and choose its
+    model_type: str = "logistic",
+    boosting=None,
+):
+    """Fit a confidence model of ``model_type`` (:data:`MODEL_TYPES`): ``boosted``, trees
+    grown as ``boosting`` says (:class:`signhunter.condense.trees.BoostingParams`; None: its
+    defaults), :func:`signhunter.condense.confidence_boosted.fit_boosted_confidence`; else the
+    logistic model below.
+
+    Fit the logistic model to signs labelled true (``is_true``) or false, and choose its
     threshold: the confidence that maximises F1 over these signs, given that ``n_truth`` truth
     signs exist (so a dropped true sign costs recall).
 
@@ -173,6 +185,15 @@ def fit_confidence(
     from scipy.optimize import minimize
 
     names = tuple(names or FEATURES)
+    if model_type not in MODEL_TYPES:
+        raise ConfigError(
+            f"unknown confidence model type {model_type!r}: expected one of "
+            + ", ".join(MODEL_TYPES)
+        )
+    if model_type == "boosted":
+        from signhunter.condense.confidence_boosted import fit_boosted_confidence
+
+        return fit_boosted_confidence(features, is_true, n_truth, names, boosting, provenance)
     y = np.asarray(is_true, dtype=np.float64)
     if len(y) != len(features):
         raise ValueError(f"{len(features)} feature rows but {len(y)} labels")
@@ -240,12 +261,20 @@ def kept_f1(is_true: np.ndarray, keep: np.ndarray, n_truth: int) -> float:
 
 
 def save_confidence(model: ConfidenceModel, path: str | Path) -> Path:
-    """Write the model's JSON atomically."""
+    """Write the model's JSON atomically (a boosted model's trees one to a line)."""
     from signhunter.tables import atomic_write_text
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, json.dumps(model.to_dict(), indent=1, sort_keys=True) + "\n")
+    doc = model.to_dict()
+    trees = doc["model"].get("trees")
+    if trees is None:
+        text = json.dumps(doc, indent=1, sort_keys=True)
+    else:
+        doc["model"]["trees"] = "@trees@"
+        lines = ",\n".join(json.dumps(t, separators=(",", ":"), sort_keys=True) for t in trees)
+        text = json.dumps(doc, indent=1, sort_keys=True).replace('"@trees@"', f"[\n{lines}\n]")
+    atomic_write_text(path, text + "\n")
     return path
 
 
@@ -258,4 +287,22 @@ def load_confidence(path: str | Path | None = None) -> ConfidenceModel:
         doc = json.loads(path.read_text())
     except (OSError, ValueError, UnicodeDecodeError) as err:
         raise ModelError(f"not valid JSON ({str(err).splitlines()[0]})", path) from None
-    return ConfidenceModel.from_dict(doc, path)
+    return confidence_from_dict(doc, path)
+
+
+def confidence_from_dict(doc: dict, source: str | Path = "<confidence model>"):
+    """A logistic or boosted model from its document, by the ``model`` section's ``type``
+    (absent: logistic, as every file before the boosted kind); a one-line ModelError naming
+    ``source`` for anything else."""
+    header = parse_header(doc, KIND, source)
+    model_type = header.section("model").get("type", "logistic")
+    if model_type == "logistic":
+        return ConfidenceModel.from_dict(doc, source)
+    if model_type == "boosted":
+        from signhunter.condense.confidence_boosted import BoostedConfidence
+
+        return BoostedConfidence.from_body(header.section("model"), header.provenance, source)
+    raise ModelError(
+        f"unknown confidence model type {model_type!r}: expected one of " + ", ".join(MODEL_TYPES),
+        source,
+    )

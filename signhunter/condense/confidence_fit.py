@@ -98,12 +98,22 @@ def train_confidence(
     l2: float = 1.0,
     provenance: dict | None = None,
     names: Sequence[str] | None = None,
+    model_type: str = "logistic",
+    boosting=None,
 ) -> ConfidenceModel:
-    """One model over the signs of every set (pooled; the threshold maximises the pooled F1),
-    weighing the cues ``names`` (None: every cue)."""
+    """One model of ``model_type`` over the signs of every set (pooled; the threshold maximises
+    the pooled F1), weighing the cues ``names`` (None: every cue); ``boosting``: the trees'
+    :class:`signhunter.condense.trees.BoostingParams` for the boosted type."""
     if not sets:
         raise ValueError("no labelled signs to fit the confidence model on")
-    return fit_confidence(*pooled(sets), l2=l2, names=names, provenance=provenance)
+    return fit_confidence(
+        *pooled(sets),
+        l2=l2,
+        names=names,
+        provenance=provenance,
+        model_type=model_type,
+        boosting=boosting,
+    )
 
 
 def pooled(sets: Sequence[LabelledSigns]) -> tuple[pd.DataFrame, np.ndarray, int]:

@@ -14,11 +14,11 @@ from signhunter.tables import read_table, write_table
 from tests.cli.test_condense_evaluate_export_cmd import annotations_frame, tracks_frame
 
 
-def _tables(tmp_path):
-    """Two tracks tables of segments 'a' and 'b': each holds signs A and B (true) and a far
+def _tables(tmp_path, segments=("a", "b")):
+    """One tracks table per segment ('a' and 'b'): each holds signs A and B (true) and a far
     look-alike seen once (false); the annotations of each segment."""
     tables, truth = [], []
-    for seg in ("a", "b"):
+    for seg in segments:
         t = tracks_frame().assign(segment=seg)
         ghost = t.iloc[[0]].assign(
             track_id=9, detection_id=99, frame=40, score=0.3, lat=t["lat"].iloc[0] + 0.01
@@ -125,3 +125,37 @@ def test_condense_rejects_bad_filter_and_model(runner, tmp_path):
     r = runner.invoke(app, ["condense", str(tables[0]), "--confidence-model", str(bad)])
     assert r.exit_code != 0 and "not a signhunter confidence model" in r.stderr
     assert str(bad) in r.stderr
+
+
+def test_train_confidence_boosted(runner, tmp_path):
+    app = build_app()
+    tables, truth = _tables(tmp_path, segments=("a", "b", "c", "d"))  # 12 signs, 8 true
+    out = tmp_path / "boosted.json"
+    args = ["train", "confidence", *map(str, tables), "--out", str(out)]
+    args += [a for t in truth for a in ("--truth", str(t))]
+    r = runner.invoke(app, [*args, "--model", "boosted", "--trees", "20", "--min-leaf", "2"])
+    assert r.exit_code == 0, r.output
+    assert "boosted confidence model from 12 signs (8 true, 8 truth signs)" in r.stderr
+    doc = json.loads(out.read_text())
+    assert doc["model"]["type"] == "boosted" and len(doc["model"]["trees"]) == 20
+    assert doc["model"]["params"]["min_leaf"] == 2
+    assert "--model boosted --l2 1.0 --trees 20 --min-leaf 2" in doc["provenance"]["command"]
+    signs_path = tmp_path / "signs.parquet"
+    r = runner.invoke(
+        app, ["condense", str(tables[0]), "-o", str(signs_path), "--confidence-model", str(out)]
+    )
+    assert r.exit_code == 0, r.output
+    signs = read_table(signs_path, "signs")
+    assert sorted(signs["sign_id"]) == [1, 2]  # the ghost goes, as with the logistic model
+    for bad, message in (
+        (["--model", "forest"], "unknown 'forest': expected one of logistic, boosted"),
+        (["--trees", "5"], "--trees is an option of --model boosted, not --model logistic"),
+        (["--model", "boosted", "--learning-rate", "2"], "learning_rate must be in (0, 1]"),
+    ):
+        r = runner.invoke(app, [*args, *bad])
+        assert r.exit_code != 0 and message in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
+    few = tables[:3]  # 9 signs: too few
+    few_args = ["train", "confidence", *map(str, few), "--out", str(out), "--model", "boosted"]
+    r = runner.invoke(app, [*few_args, *[a for t in truth[:3] for a in ("--truth", str(t))]])
+    assert r.exit_code != 0 and "need at least 10 signs to fit trees" in r.stderr
