@@ -36,8 +36,9 @@ def train_confidence_command(
     model: str = typer.Option(
         "logistic",
         "--model",
-        help="The kind of model: logistic (one weight per cue) or boosted (small trees over the "
-        "cues together; docs/condense.md).",
+        help="The kind of model: logistic (one weight per cue; fits any set of signs) or boosted "
+        "(small trees over the cues together, the shipped kind; needs a few hundred signs at the "
+        "default --min-leaf; docs/condense.md).",
     ),
     l2: float = typer.Option(
         1.0,
@@ -68,8 +69,8 @@ def train_confidence_command(
 ) -> None:
     """Fit the model of a sign's confidence (docs/condense.md), logistic or boosted trees, to
     the signs condensed from annotated tracks, each labelled by a strongest-first matching to
-    the truth, and choose the threshold of best F1 over them (for trees, over predictions made
-    out of sample)."""
+    the truth, and choose the threshold of best F1 over them (for trees, the middle of the best
+    F1's plateau over predictions made out of sample)."""
     params = dict(locals())
     from dataclasses import replace
 
