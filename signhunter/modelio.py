@@ -32,7 +32,15 @@ from signhunter.tables import atomic_write, atomic_write_text
 FORMAT = "signhunter-model"
 FORMAT_VERSION = 2
 # the five models, and the inventory's calibrated constants (condense/inventory.py)
-KINDS = ("detector", "classifier", "range", "similarity", "confidence", "inventory")
+KINDS = (
+    "detector",
+    "classifier",
+    "range",
+    "similarity",
+    "confidence",
+    "inventory",
+    "label-confidence",
+)
 _HEADER_KEYS = ("format", "format_version", "kind", "signhunter_version", "provenance")
 # version 1: one format name per model (the similarity network named its kind instead)
 _V1_FORMATS = {

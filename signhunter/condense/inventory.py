@@ -11,6 +11,9 @@ Beyond the paper. After condensing and the sign filter, every sign gets (docs/co
     (a near crop is larger and sharper; ``h0`` = ``label_near_px``). The label with the largest
     sum wins (ties: more votes, then the one seen last); ``label_score`` is its share of the
     whole vote, ``label_runner_up`` the second label (null when there is none) and its share.
+``label_confidence``
+    The probability that the label is right, from how much evidence the vote had
+    (:mod:`signhunter.condense.label_confidence`: the share, the detections, their scores).
 ``side``
     ``side_model`` ``path`` (shipped): ``left`` when the sign stands left of the road where it
     stands, the direction of travel read from the survey's camera poses nearest the sign
@@ -60,6 +63,7 @@ import pandas as pd
 
 from signhunter.condense.base import Track
 from signhunter.condense.config import CondenseConfig
+from signhunter.condense.label_confidence import LabelConfidence
 from signhunter.condense.weighted import detection_weights, wrap_lon
 from signhunter.errors import ModelError
 from signhunter.geo import local_en, local_en_inverse
@@ -73,6 +77,7 @@ INVENTORY_COLUMNS: dict[str, str] = {
     "label_score": "float32",
     "label_runner_up": "object",
     "label_runner_up_score": "float32",
+    "label_confidence": "float32",
     "side": "object",
     "facing_deg": "float32",
     "first_seen": "float64",
@@ -267,16 +272,20 @@ def add_inventory(
     signs: pd.DataFrame,
     params: InventoryParams | None = None,
     config: CondenseConfig | None = None,
+    label_model: LabelConfidence | None = None,
 ) -> pd.DataFrame:
     """``signs`` with the inventory columns (:data:`INVENTORY_COLUMNS`) and the voted ``label``.
 
     ``tracks``: the stitched tracks (``track_id`` = ``sign_id``) with the ``tracks`` columns
     (and ``class_score``, ``det_score``, ``sign_score``, ``time`` where they exist); ``signs``:
-    the signs to describe, after any filter (posts group only the signs kept).
+    the signs to describe, after any filter (posts group only the signs kept);
+    ``label_model``: the ``label_confidence`` model (None: the shipped one).
     """
+    from signhunter.condense.label_confidence import label_cues, load_label_confidence
     from signhunter.condense.posts import group_posts
 
     params = params or load_inventory()
+    label_model = label_model or load_label_confidence()
     config = config or CondenseConfig()
     out = signs.copy()
     if out.empty:
@@ -294,6 +303,7 @@ def add_inventory(
     out["label"] = extra.pop("label").astype(object)
     for name in extra.columns:
         out[name] = extra[name]
+    out["label_confidence"] = label_model.predict(label_cues(out))
     post_id, slot = group_posts(tracks, out, params)
     out["post_id"], out["slot"] = post_id, slot
     share_post_positions(out, params)

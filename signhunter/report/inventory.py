@@ -2,7 +2,8 @@
 
 Shown only where the signs table has the fields (condense.md, "Inventory fields"): the
 evaluation's inventory figures (evaluate.md, "Inventory") when ``metrics.json`` has them, then
-the first :data:`MAX_ROWS` signs (segment, first frame order) with their label vote, side,
+the first :data:`MAX_ROWS` signs (segment, first frame order) with their label vote, how sure
+the label is (``label_confidence``), side,
 facing, 90 % ellipse axes and post.
 """
 
@@ -61,6 +62,7 @@ def inventory_section(signs: pd.DataFrame, metrics: dict | None) -> str:
             "sign",
             "label",
             "vote",
+            "label sure",
             "runner-up",
             "side",
             "facing",
@@ -80,7 +82,8 @@ def inventory_section(signs: pd.DataFrame, metrics: dict | None) -> str:
         body.append(
             f"<tr><td>{escape(str(r.segment))}</td><td>{int(r.sign_id)}</td>"
             f"<td>{escape(str(r.label))}</td><td>{_num(getattr(r, 'label_score', None), 2)}</td>"
-            f"<td>{runner_text}</td><td>{escape(str(r.side))}</td>"
+            f"<td>{_num(getattr(r, 'label_confidence', None), 2)}</td><td>{runner_text}</td>"
+            f"<td>{escape(str(r.side))}</td>"
             f"<td>{_num(r.facing_deg, 0)}°</td><td>{major:.1f} × {minor:.1f}</td>"
             f"<td>{int(r.post_id)} / {int(r.slot)}</td></tr>"
         )

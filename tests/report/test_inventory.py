@@ -27,6 +27,7 @@ def test_the_section_lists_the_signs_and_the_figures():
             "label_score": [0.75],
             "label_runner_up": ["W1-1"],
             "label_runner_up_score": [0.25],
+            "label_confidence": [0.625],
             "side": ["left"],
             "facing_deg": [180.0],
             "cov_ee_m2": [4.0],
@@ -38,6 +39,7 @@ def test_the_section_lists_the_signs_and_the_figures():
     )
     html = inventory_section(signs, {"side_accuracy": 0.96, "ellipse_coverage_90": None})
     assert "<h2>Inventory</h2>" in html and "Side correct" in html and "0.960" in html
+    assert "<td>0.75</td><td>0.62</td><td>W1-1 0.25</td>" in html  # vote, how sure, runner-up
     assert "W1-1 0.25" in html and "180°" in html and "4.3 × 2.1" in html and "0 / 1" in html
     assert "90 % ellipse</th><td>" not in html  # a null figure is left out
     assert inventory_section(signs.drop(columns=["side"]), None) == ""
