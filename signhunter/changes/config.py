@@ -23,8 +23,12 @@ Where each default comes from (docs/changes.md):
 * ``align``: remove each road's survey-to-survey offset (the median displacement of the
   same-label pairs, ``min_align_pairs`` of them at least) before testing for movement; a
   GPS bias that stays for a whole drive shifts every sign of a survey alike.
-* ``min_label_score`` 0.5: with ``label_score`` in both tables, a label change between two
-  signs either of which scores below this is not trusted: the pair is judged by position only.
+* ``min_label_score`` 0.5 and ``label_trust`` (``label_score``): with the column
+  ``label_trust`` names in both tables (:data:`LABEL_TRUST`: the vote's share
+  ``label_score``, or ``label_confidence``, the probability that the label is right), a label
+  change between two signs either of which scores below ``min_label_score`` there is not
+  trusted: the pair is judged by position only. Where a table lacks ``label_confidence``,
+  its ``label_score`` stands in (a table written before it).
 * ``coverage_m`` 50 m: with the camera poses of the other survey (its detections), a sign left
   without a partner is ``unsurveyed`` instead of removed (or added) unless one of that survey's
   frames had it in view within this many metres ahead (:mod:`signhunter.changes.coverage`).
@@ -50,6 +54,7 @@ from dataclasses import dataclass
 from signhunter.errors import ConfigError
 
 CHANGE_TYPES = ("unchanged", "moved", "replaced", "added", "removed")
+LABEL_TRUST = ("label_score", "label_confidence")  # what a label change is trusted by
 # a sign one survey has and the other's camera never had in view: no change can be told
 UNSURVEYED = "unsurveyed"
 # a sign one survey mapped and the other detected at its place but did not map: no claim
@@ -79,6 +84,7 @@ class ChangesConfig:
     align: bool = True
     min_align_pairs: int = 3
     min_label_score: float = 0.5
+    label_trust: str = "label_score"
     coverage_m: float = 50.0
     evidence_m: float = 15.0
     evidence_frames: int = 1
@@ -104,6 +110,17 @@ class ChangesConfig:
             raise ConfigError(
                 "changes: min_claim_confidence must be in [0, 1], "
                 f"got {self.min_claim_confidence!r}"
+            )
+        if self.label_trust not in LABEL_TRUST:
+            raise ConfigError(
+                f"changes: unknown label_trust {self.label_trust!r}: expected one of "
+                + ", ".join(LABEL_TRUST)
+            )
+        if not (
+            isinstance(self.min_label_score, (int, float)) and 0.0 <= self.min_label_score <= 1.0
+        ):
+            raise ConfigError(
+                f"changes: min_label_score must be in [0, 1], got {self.min_label_score!r}"
             )
         if not isinstance(self.evidence_frames, int) or self.evidence_frames < 1:
             raise ConfigError(

@@ -98,12 +98,15 @@ def _refused(old: pd.DataFrame, new: pd.DataFrame, facing_gate_deg: float) -> np
     return out
 
 
-def _label_differs(old: pd.DataFrame, new: pd.DataFrame, min_score: float) -> np.ndarray:
-    """(n_old, n_new) True where the labels differ and the difference is trusted (both
-    ``label_score`` at least ``min_score``, or a table without them)."""
+def _label_differs(
+    old: pd.DataFrame, new: pd.DataFrame, min_score: float, trust: str = "label_score"
+) -> np.ndarray:
+    """(n_old, n_new) True where the labels differ and the difference is trusted (both scores
+    at least ``min_score`` in the column ``trust``, a table without it read by its
+    ``label_score``; a table without either trusted)."""
     lo = old["label"].astype(str).to_numpy()[:, None]
     ln = new["label"].astype(str).to_numpy()[None, :]
-    so, sn = _column(old, "label_score"), _column(new, "label_score")
+    so, sn = (_column(t, trust if trust in t else "label_score") for t in (old, new))
     doubt = np.zeros((len(old), len(new)), dtype=bool)
     with np.errstate(invalid="ignore"):
         doubt |= (np.isfinite(so) & (so < min_score))[:, None]
@@ -155,7 +158,7 @@ def pair_road(
     lat0, lon0 = float(both["lat"].mean()), float(both["lon"].mean())
     xo, xn = _en(old, lat0, lon0), _en(new, lat0, lon0)
     refused = _refused(old, new, config.facing_gate_deg)
-    differs = _label_differs(old, new, config.min_label_score)
+    differs = _label_differs(old, new, config.min_label_score, config.label_trust)
     shift, n_align = np.zeros(2), 0
     if config.align:
         dist = np.linalg.norm(xn[None, :, :] - xo[:, None, :], axis=-1)

@@ -198,6 +198,7 @@ def changes_metadata(config: ChangesConfig, summary: ChangesSummary, old: str, n
             "align": config.align,
             "min_align_pairs": config.min_align_pairs,
             "min_label_score": config.min_label_score,
+            "label_trust": config.label_trust,
             "coverage_m": config.coverage_m,
             "evidence_m": config.evidence_m,
             "evidence_frames": config.evidence_frames,

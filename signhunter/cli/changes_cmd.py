@@ -74,6 +74,19 @@ def changes_command(
         "--evidence-frames",
         help="The frames with such a detection that make a sign unconfirmed.",
     ),
+    min_label_score: float = typer.Option(
+        _D.min_label_score,
+        "--min-label-score",
+        help="A label change between two signs either of which scores under this (in the "
+        "--label-trust column) is not trusted: the pair is judged by position alone.",
+    ),
+    label_trust: str = typer.Option(
+        _D.label_trust,
+        "--label-trust",
+        help="The column a label change is trusted by: label_score (the vote's share) or "
+        "label_confidence (the probability that the label is right; a table without it is "
+        "read by its label_score).",
+    ),
     min_claim_confidence: float = typer.Option(
         _D.min_claim_confidence,
         "--min-claim-confidence",
@@ -102,6 +115,8 @@ def changes_command(
         evidence_m=evidence,
         evidence_frames=evidence_frames,
         min_claim_confidence=min_claim_confidence,
+        min_label_score=min_label_score,
+        label_trust=label_trust,
     )
     dest = resolve_output(output, "changes table")
     old, new = (str(Path(p) / "signs.parquet") if Path(p).is_dir() else p for p in (old, new))

@@ -195,6 +195,25 @@ def test_a_doubtful_label_is_no_replacement():
     assert detect_changes(old, new).table["change"].tolist() == ["replaced"]
 
 
+def test_a_label_change_trusted_by_the_label_confidence():
+    # both votes unanimous (share 1), but the new sign's label is a guess (confidence 0.3)
+    old = signs([(0, "R2-1", 0, 0)], label_score=[1.0], label_confidence=[0.95])
+    new = signs([(1, "R2-2", 0.5, 0)], label_score=[1.0], label_confidence=[0.3])
+    by = ChangesConfig(label_trust="label_confidence")
+    assert detect_changes(old, new).table["change"].tolist() == ["replaced"]  # by the share
+    assert detect_changes(old, new, by).table["change"].tolist() == ["unchanged"]
+    # at a cut of 0.2 the guess is trusted again
+    cut = replace(by, min_label_score=0.2)
+    assert detect_changes(old, new, cut).table["change"].tolist() == ["replaced"]
+    # an older table without the column is read by its share (1.0: trusted)
+    older = new.drop(columns="label_confidence")
+    assert detect_changes(old, older, by).table["change"].tolist() == ["replaced"]
+    with pytest.raises(ConfigError, match="expected one of label_score, label_confidence"):
+        ChangesConfig(label_trust="votes")
+    with pytest.raises(ConfigError, match="min_label_score must be in"):
+        ChangesConfig(min_label_score=1.5)
+
+
 def test_alignment_removes_a_survey_offset():
     # every sign of the new survey 5 m east: with alignment (3 pairs, median shift 5 m) all
     # are unchanged, without it all are moved (d2 = 25 / 8 = 3.1 at sigma 2 is unchanged, so

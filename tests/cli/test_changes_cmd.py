@@ -45,6 +45,13 @@ def test_changes_options_reach_the_stage(tables, tmp_path):
     res = invoke("changes", old, new, "-o", out, "--gate", "10")  # the 20 m move is split
     assert res.exit_code == 0, res.output
     assert "0 moved" in res.output and "2 added, 2 removed" in res.output
+    res = invoke("changes", old, new, "-o", out, "--label-trust", "label_confidence")
+    assert res.exit_code == 0, res.output
+    changes = read_table(out, "changes").attrs["signhunter"]["changes"]
+    assert changes["label_trust"] == "label_confidence" and changes["min_label_score"] == 0.5
+    res = invoke("changes", old, new, "-o", out, "--label-trust", "votes")
+    assert res.exit_code != 0 and "expected one of label_score, label_confidence" in res.output
+    assert "Traceback" not in res.output
 
 
 def detections(*rows):
