@@ -176,6 +176,8 @@ def render_inventory(m: dict, console) -> None:
     from signhunter.evaluate.inventory import top_confusions
 
     parts = [
+        ("label confidence mean", m.get("label_confidence_mean"), 3),
+        ("Brier", m.get("label_confidence_brier"), 3),
         ("side", m.get("side_accuracy"), 3),
         ("facing median deg", m.get("facing_error_median_deg"), 1),
         ("ellipse 50 %", m.get("ellipse_coverage_50"), 3),

@@ -3,6 +3,10 @@
 Definitions (docs/evaluate.md, "Inventory"), over the TP pairs of a ``matches`` table:
 
 - ``label_confusion``: truth label -> predicted label -> count (overall only).
+- ``label_confidence_mean`` / ``label_confidence_brier``: the mean of the TPs' predicted
+  ``label_confidence`` (beside ``label_accuracy``, which a calibrated confidence matches) and
+  the mean of ``(label_confidence - right)^2``, ``right`` 1 where the label is the truth's
+  (TPs with a ``label_confidence``).
 - ``side_accuracy``: share of TPs whose predicted ``side`` equals the truth's (TPs whose truth
   side is ``left`` or ``right``).
 - ``facing_error_median_deg`` / ``facing_error_p90_deg``: of the angle between the predicted
@@ -36,6 +40,7 @@ CHI2_2 = {50: -2.0 * np.log(0.5), 90: -2.0 * np.log(0.1)}  # d^2 quantiles, 2 do
 
 # added to the matches table beyond matching.EXTRA_COLUMNS
 INVENTORY_MATCH_COLUMNS = (
+    "pred_label_confidence",
     "pred_side",
     "truth_side",
     "facing_error_deg",
@@ -46,6 +51,8 @@ INVENTORY_MATCH_COLUMNS = (
     "truth_slot",
 )
 SUMMARY_KEYS = (
+    "label_confidence_mean",
+    "label_confidence_brier",
     "side_accuracy",
     "facing_error_median_deg",
     "facing_error_p90_deg",
@@ -119,6 +126,7 @@ def add_inventory_columns(
     ``facing_deg``) or None.
     """
     out = matches.copy()
+    out["pred_label_confidence"] = _lookup(out, "pred_sign_id", pred, "sign_id", "label_confidence")
     out["pred_side"] = _lookup(out, "pred_sign_id", pred, "sign_id", "side", None)
     truth_side = _lookup(out, "truth_sign_id", truth, "sign_id", "side", None)
     if truth_inventory is not None and "side" in truth_inventory.columns:
@@ -204,6 +212,13 @@ def inventory_summary(matches: pd.DataFrame) -> dict:
     if not set(INVENTORY_MATCH_COLUMNS) <= set(matches.columns):
         return out
     tp = matches[matches["outcome"] == TP]
+    p = tp["pred_label_confidence"].to_numpy(np.float64)
+    right = tp["label_match"].to_numpy(object) if "label_match" in tp else np.full(len(tp), None)
+    known = np.isfinite(p) & pd.notna(right)
+    if known.any():
+        y = right[known].astype(bool)
+        out["label_confidence_mean"] = float(p[known].mean())
+        out["label_confidence_brier"] = float(np.mean((p[known] - y) ** 2))
     sides = tp[tp["truth_side"].isin(["left", "right"]) & tp["pred_side"].notna()]
     out["side_accuracy"] = _share((sides["pred_side"] == sides["truth_side"]).to_numpy())
     err = tp["facing_error_deg"].to_numpy(np.float64)

@@ -18,6 +18,8 @@ import pandas as pd
 MAX_ROWS = 50
 CHI2_90 = -2.0 * math.log(0.1)
 FIGURES = (  # (key, name, digits)
+    ("label_confidence_mean", "Mean label confidence (against the label accuracy)", 3),
+    ("label_confidence_brier", "Label confidence Brier score", 3),
     ("side_accuracy", "Side correct", 3),
     ("facing_error_median_deg", "Median facing error (deg)", 1),
     ("ellipse_coverage_50", "Truth inside the 50 % ellipse", 3),

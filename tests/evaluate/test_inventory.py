@@ -46,6 +46,7 @@ def _inputs(signs, annotations, posts=(7, 7, 8)):
     pred["cov_nn_m2"] = [1.0, 0.004, 1.0]
     pred["post_id"] = list(posts)
     pred["slot"] = [0, 1, 0]
+    pred["label_confidence"] = [0.9, 0.6, 0.8]  # p2's label (A for B) is the wrong one
     return pred, ann
 
 
@@ -55,6 +56,10 @@ def test_inventory_figures_of_the_true_positives(signs, annotations):
     assert m["tp"] == 3
     assert m["label_accuracy"] == pytest.approx(2 / 3)  # p2 says A for B
     assert m["label_confusion"] == {"A": {"A": 1}, "B": {"A": 1}, "C": {"C": 1}}
+    # mean (0.9 + 0.6 + 0.8) / 3; Brier ((0.9 - 1)^2 + (0.6 - 0)^2 + (0.8 - 1)^2) / 3
+    assert m["label_confidence_mean"] == pytest.approx(2.3 / 3)
+    assert m["label_confidence_brier"] == pytest.approx((0.01 + 0.36 + 0.04) / 3)
+    assert m["per_class"]["C"]["label_confidence_brier"] == pytest.approx(0.04)
     assert m["side_accuracy"] == pytest.approx(2 / 3)  # p2 says left for right
     # facing errors 10, 20 and 15 (355 against 10, across north): median 15
     assert m["facing_error_median_deg"] == pytest.approx(15.0)
@@ -80,6 +85,7 @@ def test_wrongly_grouped_posts(signs, annotations):
 def test_without_the_inventory_columns_or_truth_the_figures_are_none(signs, annotations):
     m = evaluate(signs(PRED), annotations(TRUTH)).summary
     assert m["side_accuracy"] is None and m["ellipse_coverage_90"] is None
+    assert m["label_confidence_brier"] is None
     assert m["facing_error_median_deg"] is None and m["post_grouping_accuracy"] is None
 
 
