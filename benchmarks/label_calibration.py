@@ -103,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     if len(args.pairs) % 2:
         ap.error("give TRACKS TRUTH pairs")
     pairs = list(zip(args.pairs[::2], args.pairs[1::2], strict=True))
+    if len(pairs) < 2:
+        ap.error("give at least two worlds: each is held out in turn and predicted by the rest")
     signs = pd.concat([true_positives(t, w) for t, w in pairs], ignore_index=True)
     y = signs["right"].to_numpy(bool)
     p = held_out(signs, args.l2)

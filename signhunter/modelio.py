@@ -31,7 +31,8 @@ from signhunter.tables import atomic_write, atomic_write_text
 
 FORMAT = "signhunter-model"
 FORMAT_VERSION = 2
-# the five models, and the inventory's calibrated constants (condense/inventory.py)
+# the five models, the inventory's calibrated constants (condense/inventory.py) and the label
+# confidence (condense/label_confidence.py)
 KINDS = (
     "detector",
     "classifier",

@@ -28,7 +28,8 @@ Where each default comes from (docs/changes.md):
   ``label_score``, or ``label_confidence``, the probability that the label is right), a label
   change between two signs either of which scores below ``min_label_score`` there is not
   trusted: the pair is judged by position only. Where a table lacks ``label_confidence``,
-  its ``label_score`` stands in (a table written before it).
+  its ``label_score`` stands in (a table written before it), so the two tables may then be
+  read by different columns against the one cut.
 * ``coverage_m`` 50 m: with the camera poses of the other survey (its detections), a sign left
   without a partner is ``unsurveyed`` instead of removed (or added) unless one of that survey's
   frames had it in view within this many metres ahead (:mod:`signhunter.changes.coverage`).

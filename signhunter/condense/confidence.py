@@ -23,6 +23,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -30,6 +31,9 @@ import pandas as pd
 from signhunter.condense.cues import FEATURES, NEAREST_CAP_M, sign_features
 from signhunter.errors import ConfigError, ModelError
 from signhunter.modelio import header_doc, parse_header
+
+if TYPE_CHECKING:
+    from signhunter.condense.confidence_boosted import BoostedConfidence
 
 KIND = "confidence"  # its header's kind (signhunter.modelio)
 __all__ = [
@@ -142,7 +146,7 @@ class ConfidenceModel:
         except KeyError as err:
             raise ModelError(f"the model lacks {err.args[0]!r}", source) from None
         except (TypeError, ValueError, ConfigError) as err:
-            raise ModelError(str(err), source) from None
+            raise ModelError(str(err).splitlines()[0], source) from None
 
 
 def standardised(x: np.ndarray, mean: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -167,7 +171,7 @@ def fit_confidence(
     provenance: dict | None = None,
     model_type: str = "logistic",
     boosting=None,
-):
+) -> ConfidenceModel | BoostedConfidence:
     """Fit a confidence model of ``model_type`` (:data:`MODEL_TYPES`): ``boosted``, trees
     grown as ``boosting`` says (:class:`signhunter.condense.trees.BoostingParams`; None: its
     defaults), :func:`signhunter.condense.confidence_boosted.fit_boosted_confidence`; else the
@@ -192,7 +196,9 @@ def fit_confidence(
         )
     if model_type == "boosted":
         from signhunter.condense.confidence_boosted import fit_boosted_confidence
+        from signhunter.condense.trees import BoostingParams
 
+        boosting = boosting or BoostingParams(l2=l2)  # the ridge on the leaves
         return fit_boosted_confidence(features, is_true, n_truth, names, boosting, provenance)
     y = np.asarray(is_true, dtype=np.float64)
     if len(y) != len(features):
@@ -260,7 +266,7 @@ def kept_f1(is_true: np.ndarray, keep: np.ndarray, n_truth: int) -> float:
     return 2 * tp / denom if denom else 0.0
 
 
-def save_confidence(model: ConfidenceModel, path: str | Path) -> Path:
+def save_confidence(model: ConfidenceModel | BoostedConfidence, path: str | Path) -> Path:
     """Write the model's JSON atomically (a boosted model's trees one to a line)."""
     from signhunter.tables import atomic_write_text
 
@@ -278,7 +284,7 @@ def save_confidence(model: ConfidenceModel, path: str | Path) -> Path:
     return path
 
 
-def load_confidence(path: str | Path | None = None) -> ConfidenceModel:
+def load_confidence(path: str | Path | None = None) -> ConfidenceModel | BoostedConfidence:
     """The model at ``path`` (None: the shipped default); a one-line ModelError otherwise."""
     path = Path(path) if path is not None else default_confidence_path()
     if not path.is_file():

@@ -15,7 +15,8 @@ fitted on the others. Over those predictions the F1 of a cut is flat over a wide
 the seven validation worlds' 1102 signs, 0.874-0.876 from 0.25 to 0.45) and its argmax
 wanders within it from one set of signs to the next (0.22-0.49 over the six folds of
 ``benchmarks.sign_filters``), so the cut stored is the middle of that plateau: the median of
-the cuts whose F1 is within ``PLATEAU_F1`` of the best.
+the cuts whose F1 is within ``PLATEAU_F1`` of the best (the lower middle one, so that it is
+itself one of them).
 """
 
 from __future__ import annotations
@@ -122,7 +123,7 @@ class BoostedConfidence:
                 features=tuple(body["features"]),
                 mean=tuple(float(v) for v in body["mean"]),
                 base_margin=float(body["base_margin"]),
-                trees=tuple(Tree.from_dict(t) for t in body["trees"]),
+                trees=_trees(body["trees"]),
                 threshold=float(body.get("threshold", 0.5)),
                 params=BoostingParams(**body.get("params", {})),
                 provenance=dict(provenance),
@@ -131,6 +132,21 @@ class BoostedConfidence:
             raise ModelError(f"the model lacks {err.args[0]!r}", source) from None
         except (TypeError, ValueError, ConfigError) as err:
             raise ModelError(str(err).splitlines()[0], source) from None
+
+
+def _trees(docs) -> tuple[Tree, ...]:
+    """The trees of a model body; a ValueError naming the tree that is wrong."""
+    if not isinstance(docs, list):
+        raise ValueError("trees must be a list")
+    out = []
+    for i, doc in enumerate(docs):
+        try:
+            out.append(Tree.from_dict(doc))
+        except KeyError as err:
+            raise ValueError(f"tree {i} lacks {err.args[0]!r}") from None
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"tree {i}: {str(err).splitlines()[0]}") from None
+    return tuple(out)
 
 
 def fit_boosted_confidence(
@@ -183,12 +199,15 @@ def fit_boosted_confidence(
 def plateau_threshold(
     p: np.ndarray, is_true: np.ndarray, n_truth: int, tolerance: float = PLATEAU_F1
 ) -> float:
-    """The median of the cuts (midpoints between sorted distinct confidences, rounded to 3
-    decimals, and 0) whose F1 of keeping ``p >= cut`` against ``n_truth`` truth signs is within
-    ``tolerance`` of the best, rounded to 3 decimals (module docstring)."""
+    """The middle one (the lower of two middles) of the cuts whose F1 of keeping ``p >= cut``
+    against ``n_truth`` truth signs is within ``tolerance`` of the best (module docstring). The
+    cuts are 0 and the midpoints between the sorted distinct confidences rounded to 3 decimals,
+    so the one returned is itself a cut of near-best F1 (a median of two cuts apart could fall
+    between them, where F1 is worse) and keeps, at 4 decimals, the signs it was scored by."""
     from signhunter.condense.confidence import kept_f1
 
     levels = np.unique(np.round(np.asarray(p, np.float64), 3))
-    cuts = np.concatenate([[0.0], (levels[:-1] + levels[1:]) / 2])
+    cuts = np.round(np.concatenate([[0.0], (levels[:-1] + levels[1:]) / 2]), 4)
     f1 = np.array([kept_f1(is_true, p >= c, n_truth) for c in cuts])
-    return round(float(np.median(cuts[f1 >= f1.max() - tolerance])), 3)
+    near = np.flatnonzero(f1 >= f1.max() - tolerance)
+    return float(cuts[near[(len(near) - 1) // 2]])

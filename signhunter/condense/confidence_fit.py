@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -31,6 +32,9 @@ from signhunter.condense.stage import condense_all
 from signhunter.evaluate.config import EvaluateConfig
 from signhunter.evaluate.matching import distance_matrix
 from signhunter.evaluate.truth import truth_signs
+
+if TYPE_CHECKING:
+    from signhunter.condense.confidence_boosted import BoostedConfidence
 
 
 @dataclass(frozen=True)
@@ -100,7 +104,7 @@ def train_confidence(
     names: Sequence[str] | None = None,
     model_type: str = "logistic",
     boosting=None,
-) -> ConfidenceModel:
+) -> ConfidenceModel | BoostedConfidence:
     """One model of ``model_type`` over the signs of every set (pooled; the threshold maximises
     the pooled F1), weighing the cues ``names`` (None: every cue); ``boosting``: the trees'
     :class:`signhunter.condense.trees.BoostingParams` for the boosted type."""
@@ -122,7 +126,9 @@ def pooled(sets: Sequence[LabelledSigns]) -> tuple[pd.DataFrame, np.ndarray, int
     return features, np.concatenate([s.is_true for s in sets]), sum(s.n_truth for s in sets)
 
 
-def training_figures(sets: Sequence[LabelledSigns], model: ConfidenceModel) -> dict:
+def training_figures(
+    sets: Sequence[LabelledSigns], model: ConfidenceModel | BoostedConfidence
+) -> dict:
     """What ``model`` does on the signs it was fitted to: their numbers, the F1 with every sign
     kept and at the model's threshold, how many it keeps (for the model's provenance)."""
     features, is_true, n_truth = pooled(sets)

@@ -33,14 +33,21 @@ LABEL_CUES = ("label_score", "log_detections", "max_score", "mean_score")
 def label_cues(signs: pd.DataFrame) -> np.ndarray:
     """The rows of :data:`LABEL_CUES` of each sign of ``signs``: its ``label_score``, the log
     of its ``n_detections``, its ``max_score`` (its ``score`` where the table has none) and
-    its mean detection ``score``. ValueError naming a missing column."""
+    its mean detection ``score``; a value missing stays NaN (the model counts it as its mean).
+    ValueError naming a missing column."""
     missing = [c for c in ("label_score", "n_detections", "score") if c not in signs.columns]
     if missing:
         raise ValueError(f"the signs lack {', '.join(missing)} (needed for the label confidence)")
-    score = signs["score"].to_numpy(np.float64)
-    top = signs["max_score"].to_numpy(np.float64) if "max_score" in signs else score
-    n = np.maximum(signs["n_detections"].to_numpy(np.float64), 1.0)
-    return np.stack([signs["label_score"].to_numpy(np.float64), np.log(n), top, score], axis=1)
+
+    def column(name: str) -> np.ndarray:
+        values = pd.to_numeric(signs[name], errors="coerce")
+        return values.to_numpy(np.float64, na_value=np.nan)
+
+    score = column("score")
+    top = column("max_score") if "max_score" in signs else score
+    top = np.where(np.isnan(top), score, top)  # a row without its own: the mean score
+    n = np.maximum(column("n_detections"), 1.0)
+    return np.stack([column("label_score"), np.log(n), top, score], axis=1)
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ the doubtful ones dropped)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -17,12 +18,16 @@ from signhunter.condense.inventory import (
     add_inventory,
     load_inventory,
 )
+from signhunter.condense.label_confidence import load_label_confidence
 from signhunter.condense.methods import get_condenser
 from signhunter.errors import InputError
 from signhunter.geo import haversine_m
 from signhunter.metadata import condense_metadata
 from signhunter.stages import Progress, StageResult
 from signhunter.tables import SIGNS, TRACKS, empty_frame, require_positions, to_arrow, to_pandas
+
+if TYPE_CHECKING:
+    from signhunter.condense.confidence_boosted import BoostedConfidence
 
 # beyond the declared ``signs`` columns
 EXTRA_COLUMNS = ("max_score", "n_views", "spread_m", "fallback", "confidence") + tuple(
@@ -57,7 +62,7 @@ def condense(
     config: CondenseConfig | None = None,
     progress: Progress | None = None,
     source: str = "<tracks>",
-    confidence: ConfidenceModel | None = None,
+    confidence: ConfidenceModel | BoostedConfidence | None = None,
     upstream: dict | None = None,
     inventory: InventoryParams | None = None,
 ) -> StageResult[CondenseSummary]:
@@ -80,6 +85,7 @@ def condense(
         upstream = dict(tracks.attrs.get("signhunter") or {})
     model = confidence or load_confidence(config.confidence_model)  # a bad file fails first
     inventory = inventory or load_inventory()
+    label_model = load_label_confidence()
     stitched, signs = condense_all(tracks, config, progress, source, inventory)
     n_tracks = int(pd.unique(tracks["track_id"]).size) if len(tracks) else 0
     keep = np.ones(len(signs), dtype=bool)
@@ -96,7 +102,9 @@ def condense(
             keep = (signs["n_detections"].to_numpy() >= config.min_detections) | (
                 signs["score"].to_numpy() >= config.single_min_score
             )
-    kept = add_inventory(stitched, signs[keep].reset_index(drop=True), inventory, config)
+    kept = add_inventory(
+        stitched, signs[keep].reset_index(drop=True), inventory, config, label_model
+    )
     summary = CondenseSummary(
         low=int(low_rows(tracks).sum()),
         method=config.method,

@@ -35,11 +35,14 @@ class BoostingParams:
     l2: float = 1.0
 
     def __post_init__(self) -> None:
+        def integer(v) -> bool:
+            return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
         checks = (
-            ("n_trees", self.n_trees >= 1, "an integer >= 1"),
+            ("n_trees", integer(self.n_trees) and self.n_trees >= 1, "an integer >= 1"),
             ("learning_rate", 0.0 < self.learning_rate <= 1.0, "in (0, 1]"),
-            ("max_leaves", self.max_leaves >= 2, "an integer >= 2"),
-            ("min_leaf", self.min_leaf >= 1, "an integer >= 1"),
+            ("max_leaves", integer(self.max_leaves) and self.max_leaves >= 2, "an integer >= 2"),
+            ("min_leaf", integer(self.min_leaf) and self.min_leaf >= 1, "an integer >= 1"),
             ("l2", self.l2 >= 0.0, ">= 0"),
         )
         for name, ok, expected in checks:
@@ -123,6 +126,8 @@ def fit_boosted(
         )
     if np.isnan(x).any():
         raise ValueError("a value is missing (NaN): replace it before fitting")
+    if not np.isin(y, (0.0, 1.0)).all():
+        raise ValueError("every label must be 0 or 1")
     rate = float(np.clip(y.mean(), 1e-6, 1 - 1e-6))
     base = float(np.log(rate / (1 - rate)))
     order = np.argsort(x, axis=0, kind="stable")  # once: every node reuses it
@@ -191,7 +196,7 @@ def _best_split(x, order, g, h, mask, params: BoostingParams):
     n_node = int(mask.sum())
     if n_node < 2 * params.min_leaf:
         return None
-    lam = params.l2
+    lam = params.l2 + 1e-12  # rows already certain (h = 0) with l2 = 0 still divide
     g_all, h_all = g[mask].sum(), h[mask].sum()
     parent = g_all**2 / (h_all + lam)
     best = None

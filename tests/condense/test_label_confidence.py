@@ -89,7 +89,7 @@ def test_save_load_and_bad_files(tmp_path):
         change(bad)
         broken = tmp_path / "broken.json"
         broken.write_text(json.dumps(bad))
-        with pytest.raises(ModelError, match=".*") as err:
+        with pytest.raises(ModelError) as err:
             load_label_confidence(broken)
         assert message in str(err.value) and str(broken) in str(err.value)
         assert len(str(err.value).splitlines()) == 1
@@ -106,3 +106,24 @@ def test_the_shipped_model_loads_and_is_surer_of_more_evidence():
     one_weak = label_cues(_signs(label_score=[1.0, 1.0], n_detections=[1, 9], score=[0.2, 0.7]))
     p = model.predict(one_weak)
     assert p[0] < p[1] and 0.0 < p[0] < 0.9 and p[1] > 0.95
+
+
+def test_condense_writes_the_label_confidence(make_track):
+    from signhunter.condense.config import CondenseConfig
+    from signhunter.condense.inventory import add_inventory
+    from signhunter.condense.stage import condense
+    from signhunter.condense.stitch import stitch_tracks
+
+    tracks = make_track([(0, 0), (0, 8), (0, 16)], (-4, 40), labels=["A", "B", "A"])
+    config = CondenseConfig(sign_filter="none")
+    signs = condense(tracks, config).table
+    # the shipped model over the sign's own cues: its vote's share, 3 detections, their scores
+    expected = load_label_confidence().predict(label_cues(signs))
+    np.testing.assert_allclose(signs["label_confidence"], expected, rtol=1e-6)
+    assert 0.0 < signs["label_confidence"].iloc[0] < 1.0
+    # a model of zero weights and zero bias says 0.5 of every label
+    even = LabelConfidence((0.0,) * 4, (1.0,) * 4, (0.0,) * 4, 0.0)
+    stitched, _ = stitch_tracks(tracks, config)
+    base = signs.drop(columns=["label_confidence"])
+    again = add_inventory(stitched, base, config=config, label_model=even)
+    assert again["label_confidence"].tolist() == [0.5]

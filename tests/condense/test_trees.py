@@ -58,10 +58,14 @@ def test_best_first_growth_stops_at_max_leaves():
     rng = np.random.default_rng(0)
     x = rng.normal(size=(300, 3))
     y = ((x[:, 0] > 0) ^ (x[:, 1] > 0)).astype(int)  # an interaction no single cue shows
+    grown = {}
     for leaves in (2, 3, 8):
         params = BoostingParams(n_trees=1, max_leaves=leaves, min_leaf=5)
         _, (tree,) = fit_boosted(x, y, params)
-        assert (tree.feature < 0).sum() <= leaves
+        grown[leaves] = int((tree.feature < 0).sum())
+    # two and three leaves are reached; with room for eight, the growth stops where no split
+    # gains any more, past the four quadrants of the XOR
+    assert grown[2] == 2 and grown[3] == 3 and 4 <= grown[8] <= 8
     base, trees = fit_boosted(x, y, BoostingParams(n_trees=100, learning_rate=0.2, min_leaf=5))
     p = 1 / (1 + np.exp(-boosted_margin(base, trees, x)))
     assert ((p > 0.5) == y).mean() > 0.9  # the trees learn the XOR a logistic model cannot
@@ -82,8 +86,23 @@ def test_bad_trees_and_params_are_refused():
     with pytest.raises(ValueError, match="value has 2 entries, expected 3"):
         Tree(np.array([0, -1, -1]), np.zeros(3), np.array([1, -1, -1]), np.array([2, -1, -1]),
              np.zeros(2))  # fmt: skip
+    with pytest.raises(ValueError, match="child of one earlier node"):
+        Tree(  # node 1's child is node 1 itself: not an earlier node
+            feature=np.array([0, 0, -1, -1]),
+            threshold=np.array([0.5, 0.2, 0.0, 0.0]),
+            left=np.array([1, 1, -1, -1]),
+            right=np.array([3, 2, -1, -1]),
+            value=np.zeros(4),
+        )
+    with pytest.raises(ValueError, match="not finite"):
+        Tree(np.array([0, -1, -1]), np.array([np.nan, 0, 0]), np.array([1, -1, -1]),
+             np.array([2, -1, -1]), np.zeros(3))  # fmt: skip
     with pytest.raises(ValueError, match="learning_rate must be in"):
         BoostingParams(learning_rate=0.0)
+    with pytest.raises(ValueError, match="n_trees must be an integer"):
+        BoostingParams(n_trees=2.5)
+    with pytest.raises(ValueError, match="0 or 1"):
+        fit_boosted(np.array([[0.0], [1.0]]), np.array([0, 2]))
     with pytest.raises(ValueError, match="missing"):
         fit_boosted(np.array([[np.nan], [1.0]]), np.array([0, 1]))
 
@@ -126,6 +145,10 @@ def test_boosted_threshold_is_chosen_out_of_sample():
     again = fit_confidence(x, truth, int(truth.sum()), model_type="boosted", boosting=few)
     assert again.to_dict() == model.to_dict()
     assert 0.0 < model.threshold < 1.0
+    # not the cut of best F1 over the fitted signs' own (in-sample) confidences
+    from signhunter.condense.confidence import best_threshold
+
+    assert model.threshold != best_threshold(model.predict(x), truth, int(truth.sum()))
     with pytest.raises(ValueError, match="at least 10 signs"):
         fit_confidence(x.iloc[:8], truth[:8], 8, model_type="boosted")
     with pytest.raises(ConfigError, match="expected one of logistic, boosted"):
@@ -141,7 +164,12 @@ def test_a_bad_boosted_file_is_one_line(tmp_path):
     for change, message in (
         (lambda m: m.update(type="forest"), "unknown confidence model type 'forest'"),
         (lambda m: m.pop("trees"), "lacks 'trees'"),
-        (lambda m: m["trees"][0].update(value=[0.0]), "value has 1 entries"),
+        (lambda m: m["trees"][0].update(value=[0.0]), "tree 0: tree: value has 1 entries"),
+        (lambda m: m["trees"][2].pop("left"), "tree 2 lacks 'left'"),
+        (
+            lambda m: m["trees"][1].update(feature=[99] + m["trees"][1]["feature"][1:]),
+            "splits on feature 99 of 12",
+        ),
         (lambda m: m.update(features=["colour"]), "unknown feature 'colour'"),
         (lambda m: m.update(trees=[]), "no trees"),
     ):
@@ -152,7 +180,9 @@ def test_a_bad_boosted_file_is_one_line(tmp_path):
         with pytest.raises(ModelError, match=message) as err:
             load_confidence(path)
         assert str(path) in str(err.value) and "\n" not in str(err.value)
-    assert math.isfinite(model.base_margin)
+    # the base margin is the log-odds of the true share
+    share = truth.mean()
+    assert model.base_margin == pytest.approx(math.log(share / (1 - share)))
 
 
 def test_plateau_threshold_is_the_middle_of_the_best_cuts():
@@ -163,4 +193,7 @@ def test_plateau_threshold_is_the_middle_of_the_best_cuts():
     # cuts 0, 0.45, 0.65, 0.75, 0.85 keep 5, 4, 3, 2, 1 signs of 3 truth signs:
     # F1 = 6/8, 6/7, 4/6, 4/5, 2/4 (2 TP / (2 TP + FP + FN))
     assert plateau_threshold(p, is_true, 3) == 0.45  # 6/7 alone within 0.002
-    assert plateau_threshold(p, is_true, 3, tolerance=0.06) == 0.6  # 6/7 and 4/5: 0.45, 0.75
+    # 6/7 and 4/5 (0.45, 0.75): the lower of the two, itself a cut of near-best F1 (a mean of
+    # two cuts apart can fall where F1 is worse)
+    assert plateau_threshold(p, is_true, 3, tolerance=0.06) == 0.45
+    assert plateau_threshold(p, is_true, 3, tolerance=0.4) == 0.65  # all five: the middle
