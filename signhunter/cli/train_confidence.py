@@ -170,4 +170,16 @@ def boosting_params(model: str, l2: float, trees, learning_rate, max_leaves, min
     try:
         return BoostingParams(**{k: v for k, v in values.items() if v is not None})
     except ValueError as err:
-        raise ConfigError(str(err)) from None
+        message = str(err)
+        for field, flag in _FLAGS.items():  # name the option the user typed
+            message = message.replace(f"boosting {field} ", f"{flag} ({field}) ")
+        raise ConfigError(message) from None
+
+
+_FLAGS = {
+    "n_trees": "--trees",
+    "learning_rate": "--learning-rate",
+    "max_leaves": "--max-leaves",
+    "min_leaf": "--min-leaf",
+    "l2": "--l2",
+}

@@ -150,7 +150,10 @@ def test_train_confidence_boosted(runner, tmp_path):
     for bad, message in (
         (["--model", "forest"], "unknown 'forest': expected one of logistic, boosted"),
         (["--trees", "5"], "--trees is an option of --model boosted, not --model logistic"),
-        (["--model", "boosted", "--learning-rate", "2"], "learning_rate must be in (0, 1]"),
+        (
+            ["--model", "boosted", "--learning-rate", "2"],
+            "--learning-rate (learning_rate) must be in (0, 1], got 2.0",
+        ),
     ):
         r = runner.invoke(app, [*args, *bad])
         assert r.exit_code != 0 and message in r.stderr, r.stderr
