@@ -28,7 +28,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from signhunter.condense.cues import FEATURES, NEAREST_CAP_M, sign_features
+from signhunter.condense.cues import (
+    FEATURES,
+    NEAREST_CAP_M,
+    check_model_features,
+    model_inputs,
+    sign_features,
+)
 from signhunter.errors import ConfigError, ModelError
 from signhunter.modelio import header_doc, parse_header
 
@@ -79,15 +85,7 @@ class ConfidenceModel:
     provenance: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
-        unknown = [f for f in self.features if f not in FEATURES]
-        if unknown:
-            raise ConfigError(
-                f"confidence model: unknown feature {unknown[0]!r}: expected one of "
-                + ", ".join(FEATURES)
-            )
-        n = len(self.features)
-        if n == 0:
-            raise ConfigError("confidence model: no features")
+        n = check_model_features(self.features)
         for name in ("mean", "scale", "weights"):
             values = getattr(self, name)
             if len(values) != n:
@@ -109,15 +107,7 @@ class ConfidenceModel:
     def predict(self, features: pd.DataFrame) -> np.ndarray:
         """The confidence of each row of ``features`` (columns named as :attr:`features`); a NaN
         cue counts as its training mean (it adds nothing to the sum)."""
-        missing = [f for f in self.features if f not in features.columns]
-        if missing:
-            raise ValueError(f"features table lacks {', '.join(missing)}")
-        x = features[list(self.features)].to_numpy(np.float64)
-        infinite = np.isinf(x).any(axis=0)
-        if infinite.any():
-            raise ValueError(
-                f"cue {self.features[int(np.argmax(infinite))]} is infinite for a sign"
-            )
+        x = model_inputs(features, self.features)
         z = standardised(x, np.asarray(self.mean), np.asarray(self.scale))
         return _sigmoid(self.bias + z @ np.asarray(self.weights))
 

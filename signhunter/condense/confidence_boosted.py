@@ -52,17 +52,9 @@ class BoostedConfidence:
     provenance: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
-        from signhunter.condense.cues import FEATURES
+        from signhunter.condense.cues import check_model_features
 
-        unknown = [f for f in self.features if f not in FEATURES]
-        if unknown:
-            raise ConfigError(
-                f"confidence model: unknown feature {unknown[0]!r}: expected one of "
-                + ", ".join(FEATURES)
-            )
-        n = len(self.features)
-        if n == 0:
-            raise ConfigError("confidence model: no features")
+        n = check_model_features(self.features)
         if len(self.mean) != n or not all(math.isfinite(v) for v in self.mean):
             raise ConfigError(
                 f"confidence model: mean must hold {n} finite values (one per feature), "
@@ -87,15 +79,9 @@ class BoostedConfidence:
     def predict(self, features: pd.DataFrame) -> np.ndarray:
         """The confidence of each row of ``features`` (columns named as :attr:`features`); a NaN
         cue counts as its training mean."""
-        missing = [f for f in self.features if f not in features.columns]
-        if missing:
-            raise ValueError(f"features table lacks {', '.join(missing)}")
-        x = features[list(self.features)].to_numpy(np.float64)
-        infinite = np.isinf(x).any(axis=0)
-        if infinite.any():
-            raise ValueError(
-                f"cue {self.features[int(np.argmax(infinite))]} is infinite for a sign"
-            )
+        from signhunter.condense.cues import model_inputs
+
+        x = model_inputs(features, self.features)
         x = np.where(np.isnan(x), np.asarray(self.mean), x)
         return np.exp(-np.logaddexp(0.0, -boosted_margin(self.base_margin, list(self.trees), x)))
 

@@ -42,6 +42,35 @@ FEATURES: dict[str, str] = {
 }
 
 
+def check_model_features(features) -> int:
+    """The number of ``features`` a confidence model names, each one of :data:`FEATURES`; a
+    ConfigError for an unknown one or none."""
+    from signhunter.errors import ConfigError
+
+    unknown = [f for f in features if f not in FEATURES]
+    if unknown:
+        raise ConfigError(
+            f"confidence model: unknown feature {unknown[0]!r}: expected one of "
+            + ", ".join(FEATURES)
+        )
+    if not features:
+        raise ConfigError("confidence model: no features")
+    return len(features)
+
+
+def model_inputs(features: pd.DataFrame, names) -> np.ndarray:
+    """The columns ``names`` of a cue table as rows by cues (NaN kept: a cue not read); a
+    ValueError for a missing column or an infinite value."""
+    missing = [f for f in names if f not in features.columns]
+    if missing:
+        raise ValueError(f"features table lacks {', '.join(missing)}")
+    x = features[list(names)].to_numpy(np.float64)
+    infinite = np.isinf(x).any(axis=0)
+    if infinite.any():
+        raise ValueError(f"cue {names[int(np.argmax(infinite))]} is infinite for a sign")
+    return x
+
+
 def sign_features(tracks: pd.DataFrame, signs: pd.DataFrame) -> pd.DataFrame:
     """One row per sign of ``signs`` (same order), one column per name of :data:`FEATURES`.
 
