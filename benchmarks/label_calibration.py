@@ -30,9 +30,8 @@ from signhunter.condense.label_confidence import (
     label_cues,
     save_label_confidence,
 )
-from signhunter.condense.stage import condense
+from signhunter.condense.label_fit import label_examples
 from signhunter.evaluate.inventory import read_truth_inventory, truth_inventory_file
-from signhunter.evaluate.stage import evaluate
 from signhunter.io.segments import read_survey
 from signhunter.tables import TRACKS, read_table, to_arrow, to_pandas
 
@@ -45,17 +44,14 @@ def true_positives(tracks_path: str, truth: str) -> pd.DataFrame:
     tracks = to_pandas(to_arrow(read_table(tracks_path, "tracks"), TRACKS, tracks_path))
     survey = read_survey([Path(truth)])
     inv_file = truth_inventory_file(truth)
-    signs = condense(tracks).table
-    matches = evaluate(
-        signs,
+    out = label_examples(
+        tracks,
         survey.annotations,
         truth_segments=[s.name for s in survey.segments],
         truth_inventory=read_truth_inventory(inv_file) if inv_file else None,
-    ).table
-    tp = matches[matches["outcome"] == "TP"][["segment", "pred_sign_id", "label_match"]]
-    tp = tp.assign(sign_id=tp["pred_sign_id"].astype(np.int64)).drop(columns="pred_sign_id")
-    out = signs.merge(tp, on=["segment", "sign_id"], how="inner")
-    return out.assign(right=out.pop("label_match").astype(bool), world=truth)
+        source=tracks_path,
+    )
+    return out.assign(world=truth)
 
 
 def auc(p: np.ndarray, y: np.ndarray) -> float:

@@ -81,6 +81,12 @@ def condense_command(
         help="The sign-confidence model (JSON, from `signhunter train confidence`); default: "
         "the shipped one.",
     ),
+    label_model: str | None = typer.Option(
+        _D.label_model,
+        "--label-model",
+        help="The label-confidence model (JSON, from `signhunter train label-confidence`); "
+        "default: the shipped one.",
+    ),
     min_confidence: float | None = typer.Option(
         _D.min_confidence,
         "--min-confidence",
@@ -120,6 +126,7 @@ def condense_command(
         stitch_gate=stitch_gate,
         sign_filter=sign_filter,
         confidence_model=confidence_model,
+        label_model=label_model,
         min_confidence=min_confidence,
         min_detections=min_detections,
         single_min_score=single_min_score,

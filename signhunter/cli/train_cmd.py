@@ -13,6 +13,7 @@ TRAIN_MODULES: tuple[str, ...] = (
     "train_classifier",
     "train_range",
     "train_confidence",
+    "train_label",
 )
 
 
@@ -21,7 +22,7 @@ def register(app: typer.Typer) -> None:
         return  # no trainer works yet: the group stays out of --help
     train_app = typer.Typer(
         help="Train the models (detector, crop classifier, size prior, similarity network, sign "
-        "confidence).",
+        "confidence, label confidence).",
         no_args_is_help=True,
     )
     for name in TRAIN_MODULES:

@@ -76,7 +76,6 @@ def train_confidence_command(
 
     from rich.markup import escape
 
-    from signhunter.cli.evaluate_cmd import load_truth
     from signhunter.condense.confidence import FEATURES, MODEL_TYPES, save_confidence
     from signhunter.condense.confidence_fit import (
         labelled_signs,
@@ -85,7 +84,6 @@ def train_confidence_command(
     )
     from signhunter.errors import ConfigError, InputError
     from signhunter.evaluate.config import EvaluateConfig
-    from signhunter.io.segments import read_survey
     from signhunter.tables import read_table
 
     EvaluateConfig(radius_m=radius)  # a radius that is not a positive number fails here
@@ -94,12 +92,7 @@ def train_confidence_command(
     if model not in MODEL_TYPES:
         raise ConfigError(f"--model: unknown {model!r}: expected one of {', '.join(MODEL_TYPES)}")
     boosting = boosting_params(model, l2, trees, learning_rate, max_leaves, min_leaf)
-    if truth and len(truth) != len(paths):
-        raise InputError(
-            f"{len(truth)} --truth folder(s) for {len(paths)} tracks table(s): give one per "
-            "table, in order, or none",
-            ", ".join(map(str, truth)),
-        )
+    check_truth_folders(truth, paths)
     names = list(FEATURES) if features is None else [f.strip() for f in features.split(",")]
     if not all(names):
         raise ConfigError(f"--features: an empty cue name in {features!r}")
@@ -116,14 +109,7 @@ def train_confidence_command(
     sets = []
     for i, path in enumerate(paths):
         tracks = read_table(path, "tracks")
-        if truth:
-            annotations, segments, _ = load_truth(truth[i])
-        else:
-            roots = (tracks.attrs.get("signhunter", {}) or {}).get("segments") or {}
-            if not roots:
-                raise InputError("no --truth and no segments in the table's metadata", path)
-            survey = read_survey(list(roots.values()))
-            annotations, segments = survey.annotations, [s.name for s in survey.segments]
+        annotations, segments = truth_of(tracks, path, truth[i] if truth else None)
         labelled = labelled_signs(tracks, annotations, config, radius, segments, str(path))
         console.print(
             f"{escape(str(path))}: {len(labelled.is_true)} signs, {labelled.n_true} true, "
@@ -146,6 +132,35 @@ def train_confidence_command(
         f"signs {figures['f1_all_signs']:.3f} -> {figures['f1_at_threshold']:.3f} -> "
         f"{escape(str(where))}"
     )
+
+
+def check_truth_folders(truth: list[Path], paths: list[Path]) -> None:
+    """One --truth folder per tracks table, or none."""
+    from signhunter.errors import InputError
+
+    if truth and len(truth) != len(paths):
+        raise InputError(
+            f"{len(truth)} --truth folder(s) for {len(paths)} tracks table(s): give one per "
+            "table, in order, or none",
+            ", ".join(map(str, truth)),
+        )
+
+
+def truth_of(tracks, path: Path, folder: Path | None):
+    """``(annotations, segment names)`` of a tracks table: from ``folder`` (its --truth), else
+    from the segments named in the table's metadata; a one-line InputError naming ``path``."""
+    from signhunter.cli.evaluate_cmd import load_truth
+    from signhunter.errors import InputError
+    from signhunter.io.segments import read_survey
+
+    if folder is not None:
+        annotations, segments, _ = load_truth(folder)
+        return annotations, segments
+    roots = (tracks.attrs.get("signhunter", {}) or {}).get("segments") or {}
+    if not roots:
+        raise InputError("no --truth and no segments in the table's metadata", path)
+    survey = read_survey(list(roots.values()))
+    return survey.annotations, [s.name for s in survey.segments]
 
 
 def boosted_options_given(trees, learning_rate, max_leaves, min_leaf) -> list[str]:

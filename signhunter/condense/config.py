@@ -35,6 +35,8 @@ class CondenseConfig:
     model's own threshold), ``count`` (those of at least ``min_detections`` detections, or
     fewer with a mean score of at least ``single_min_score``) or ``none`` (every track is a
     sign, as in the paper). ``confidence_model``: the model's JSON file (None: the shipped one).
+    ``label_model``: the label confidence's JSON file (``signhunter train label-confidence``;
+    None: the shipped one).
     """
 
     method: str = "weighted"
@@ -56,6 +58,7 @@ class CondenseConfig:
     # F1 0.819 against the count rule's 0.791 (docs/condense.md, benchmarks/sign_filters.py)
     sign_filter: str = "confidence"
     confidence_model: str | None = None
+    label_model: str | None = None
     min_confidence: float | None = None
     min_detections: int = 2
     single_min_score: float = 0.5

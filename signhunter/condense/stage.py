@@ -85,7 +85,7 @@ def condense(
         upstream = dict(tracks.attrs.get("signhunter") or {})
     model = confidence or load_confidence(config.confidence_model)  # a bad file fails first
     inventory = inventory or load_inventory()
-    label_model = load_label_confidence()
+    label_model = load_label_confidence(config.label_model)
     stitched, signs = condense_all(tracks, config, progress, source, inventory)
     n_tracks = int(pd.unique(tracks["track_id"]).size) if len(tracks) else 0
     keep = np.ones(len(signs), dtype=bool)

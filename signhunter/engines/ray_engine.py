@@ -273,12 +273,14 @@ class RayEngine(LocalEngine):
     def _condense(self, tracks, config, progress, source, upstream) -> StageResult:
         from signhunter.condense.confidence import load_confidence
         from signhunter.condense.inventory import load_inventory
+        from signhunter.condense.label_confidence import load_label_confidence
         from signhunter.metadata import condense_metadata
 
         segments = sw.split_segments(tracks) if "segment" in tracks.columns else []
         if len(segments) < 2:
             return super()._condense(tracks, config, progress, source, upstream)
         load_confidence(config.confidence_model)  # a bad file fails here, before any task
+        load_label_confidence(config.label_model)
         load_inventory()
         args = [(seg, config, source, upstream) for _, seg in segments]
         results = self._per_segment(_condense_segment, args, progress, len(segments), "segments")
