@@ -7,7 +7,14 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console, training_command
-from signhunter.cli.options import out_option, required_argument
+from signhunter.cli.options import out_option
+from signhunter.cli.train_options import (
+    annotated_tracks_argument,
+    check_fit_options,
+    match_radius_option,
+    truth_folders_option,
+    truth_of,
+)
 from signhunter.condense.config import CondenseConfig
 
 _D = CondenseConfig()
@@ -19,20 +26,10 @@ def register_train(train_app: typer.Typer) -> None:
 
 @handle_errors
 def train_confidence_command(
-    paths: list[Path] = required_argument(
-        "Tracks tables (from `signhunter track`) of annotated segments no other model "
-        "was trained on."
-    ),
+    paths: list[Path] = annotated_tracks_argument(),
     out: Path = out_option("Where to write the model (JSON)."),
-    truth: list[Path] = typer.Option(
-        [],
-        "--truth",
-        help="The annotated segments of each tracks table, one per table in order (default: "
-        "the segments named in each table's metadata).",
-    ),
-    radius: float = typer.Option(
-        15.0, "--radius", help="A sign within this many metres of a truth sign is true."
-    ),
+    truth: list[Path] = truth_folders_option(),
+    radius: float = match_radius_option("A sign within this many metres of a truth sign is true."),
     model: str = typer.Option(
         "logistic",
         "--model",
@@ -83,16 +80,12 @@ def train_confidence_command(
         training_figures,
     )
     from signhunter.errors import ConfigError, InputError
-    from signhunter.evaluate.config import EvaluateConfig
     from signhunter.tables import read_table
 
-    EvaluateConfig(radius_m=radius)  # a radius that is not a positive number fails here
-    if not l2 >= 0:
-        raise ConfigError(f"--l2 must be >= 0, got {l2}")
+    check_fit_options(radius, l2, truth, paths)
     if model not in MODEL_TYPES:
         raise ConfigError(f"--model: unknown {model!r}: expected one of {', '.join(MODEL_TYPES)}")
     boosting = boosting_params(model, l2, trees, learning_rate, max_leaves, min_leaf)
-    check_truth_folders(truth, paths)
     names = list(FEATURES) if features is None else [f.strip() for f in features.split(",")]
     if not all(names):
         raise ConfigError(f"--features: an empty cue name in {features!r}")
@@ -132,35 +125,6 @@ def train_confidence_command(
         f"signs {figures['f1_all_signs']:.3f} -> {figures['f1_at_threshold']:.3f} -> "
         f"{escape(str(where))}"
     )
-
-
-def check_truth_folders(truth: list[Path], paths: list[Path]) -> None:
-    """One --truth folder per tracks table, or none."""
-    from signhunter.errors import InputError
-
-    if truth and len(truth) != len(paths):
-        raise InputError(
-            f"{len(truth)} --truth folder(s) for {len(paths)} tracks table(s): give one per "
-            "table, in order, or none",
-            ", ".join(map(str, truth)),
-        )
-
-
-def truth_of(tracks, path: Path, folder: Path | None):
-    """``(annotations, segment names)`` of a tracks table: from ``folder`` (its --truth), else
-    from the segments named in the table's metadata; a one-line InputError naming ``path``."""
-    from signhunter.cli.evaluate_cmd import load_truth
-    from signhunter.errors import InputError
-    from signhunter.io.segments import read_survey
-
-    if folder is not None:
-        annotations, segments, _ = load_truth(folder)
-        return annotations, segments
-    roots = (tracks.attrs.get("signhunter", {}) or {}).get("segments") or {}
-    if not roots:
-        raise InputError("no --truth and no segments in the table's metadata", path)
-    survey = read_survey(list(roots.values()))
-    return survey.annotations, [s.name for s in survey.segments]
 
 
 def boosted_options_given(trees, learning_rate, max_leaves, min_leaf) -> list[str]:

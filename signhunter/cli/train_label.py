@@ -8,7 +8,14 @@ from pathlib import Path
 import typer
 
 from signhunter.cli.common import handle_errors, stderr_console, training_command
-from signhunter.cli.options import out_option, required_argument
+from signhunter.cli.options import out_option
+from signhunter.cli.train_options import (
+    annotated_tracks_argument,
+    check_fit_options,
+    match_radius_option,
+    truth_folders_option,
+    truth_of,
+)
 
 
 def register_train(train_app: typer.Typer) -> None:
@@ -17,19 +24,11 @@ def register_train(train_app: typer.Typer) -> None:
 
 @handle_errors
 def train_label_command(
-    paths: list[Path] = required_argument(
-        "Tracks tables (from `signhunter track`) of annotated segments no other model was "
-        "trained on."
-    ),
+    paths: list[Path] = annotated_tracks_argument(),
     out: Path = out_option("Where to write the model (JSON)."),
-    truth: list[Path] = typer.Option(
-        [],
-        "--truth",
-        help="The annotated segments of each tracks table, one per table in order (default: "
-        "the segments named in each table's metadata).",
-    ),
-    radius: float = typer.Option(
-        15.0, "--radius", help="A sign within this many metres of a truth sign is its match."
+    truth: list[Path] = truth_folders_option(),
+    radius: float = match_radius_option(
+        "A sign within this many metres of a truth sign is its match."
     ),
     l2: float = typer.Option(1.0, "--l2", help="Ridge penalty on the standardised weights."),
     confidence_model: str | None = typer.Option(
@@ -45,7 +44,6 @@ def train_label_command(
     import pandas as pd
     from rich.markup import escape
 
-    from signhunter.cli.train_confidence import check_truth_folders, truth_of
     from signhunter.condense.config import CondenseConfig
     from signhunter.condense.label_confidence import (
         fit_label_confidence,
@@ -53,14 +51,10 @@ def train_label_command(
         save_label_confidence,
     )
     from signhunter.condense.label_fit import label_examples
-    from signhunter.errors import ConfigError, InputError
-    from signhunter.evaluate.config import EvaluateConfig
+    from signhunter.errors import InputError
     from signhunter.tables import read_table
 
-    EvaluateConfig(radius_m=radius)  # a radius that is not a positive number fails here
-    if not l2 >= 0:
-        raise ConfigError(f"--l2 must be >= 0, got {l2}")
-    check_truth_folders(truth, paths)
+    check_fit_options(radius, l2, truth, paths)
     config = CondenseConfig(confidence_model=confidence_model)
     console = stderr_console()
     examples = []
