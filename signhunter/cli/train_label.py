@@ -74,12 +74,13 @@ def train_label_command(
         "right": int(right.sum()),
         "radius_m": radius,
     }
+    cues = label_cues(signs)
     try:
-        model = fit_label_confidence(label_cues(signs), right, l2, provenance)
+        model = fit_label_confidence(cues, right, l2, provenance)
     except ValueError as err:
         raise InputError(str(err), ", ".join(map(str, paths))) from None
     where = save_label_confidence(model, out)
-    p = model.predict(label_cues(signs))
+    p = model.predict(cues)
     console.print(
         f"label confidence from {len(right)} true positives ({int(right.sum())} labels right): "
         f"mean {p.mean():.3f} against {right.mean():.3f} right, Brier "

@@ -19,7 +19,6 @@ the cues it weighs, so a model of fewer cues still loads and predicts.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -35,6 +34,7 @@ from signhunter.condense.cues import (
     model_inputs,
     sign_features,
 )
+from signhunter.condense.logistic import check_logistic, fit_logistic, sigmoid, standardised
 from signhunter.errors import ConfigError, ModelError
 from signhunter.modelio import header_doc, parse_header
 
@@ -86,19 +86,9 @@ class ConfidenceModel:
 
     def __post_init__(self) -> None:
         n = check_model_features(self.features)
-        for name in ("mean", "scale", "weights"):
-            values = getattr(self, name)
-            if len(values) != n:
-                raise ConfigError(
-                    f"confidence model: {name} has {len(values)} values, expected {n} "
-                    "(one per feature)"
-                )
-            if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
-                raise ConfigError(f"confidence model: {name} holds a value that is not finite")
-        if any(s <= 0 for s in self.scale):
-            raise ConfigError("confidence model: every scale must be > 0")
-        if not (isinstance(self.bias, (int, float)) and math.isfinite(self.bias)):
-            raise ConfigError(f"confidence model: bias must be finite, got {self.bias!r}")
+        check_logistic(
+            "confidence model", n, "feature", self.mean, self.scale, self.weights, self.bias
+        )
         if not 0.0 <= self.threshold <= 1.0:
             raise ConfigError(
                 f"confidence model: threshold must be in [0, 1], got {self.threshold!r}"
@@ -109,7 +99,7 @@ class ConfidenceModel:
         cue counts as its training mean (it adds nothing to the sum)."""
         x = model_inputs(features, self.features)
         z = standardised(x, np.asarray(self.mean), np.asarray(self.scale))
-        return _sigmoid(self.bias + z @ np.asarray(self.weights))
+        return sigmoid(self.bias + z @ np.asarray(self.weights))
 
     def to_dict(self) -> dict:
         doc = asdict(self)
@@ -139,16 +129,6 @@ class ConfidenceModel:
             raise ModelError(str(err).splitlines()[0], source) from None
 
 
-def standardised(x: np.ndarray, mean: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """``(x - mean) / scale``, 0 where ``x`` is NaN (a cue not read: its mean)."""
-    z = (x - mean) / scale
-    return np.where(np.isnan(z), 0.0, z)
-
-
-def _sigmoid(z: np.ndarray) -> np.ndarray:
-    return np.exp(-np.logaddexp(0.0, -z))
-
-
 MODEL_TYPES = ("logistic", "boosted")  # the kinds of confidence model; the first the default
 
 
@@ -176,8 +156,6 @@ def fit_confidence(
     and counts as the mean. Raises ValueError with fewer than two signs of either kind or an
     infinite cue.
     """
-    from scipy.optimize import minimize
-
     names = tuple(names or FEATURES)
     if model_type not in MODEL_TYPES:
         raise ConfigError(
@@ -201,28 +179,13 @@ def fit_confidence(
     x = features[list(names)].to_numpy(np.float64)
     if np.isinf(x).any():
         raise ValueError("a feature value is infinite")
-    read = np.isfinite(x)  # NaN: a cue that could not be read for that sign
-    count = read.sum(axis=0)
-    mean = np.where(count > 0, np.where(read, x, 0.0).sum(axis=0) / np.maximum(count, 1), 0.0)
-    var = np.where(read, (x - mean) ** 2, 0.0).sum(axis=0) / np.maximum(count, 1)
-    scale = np.sqrt(var)
-    scale[scale <= 1e-12] = 1.0  # a constant feature: its weight stays ~0 under the penalty
-    z = standardised(x, mean, scale)
-
-    def loss(w: np.ndarray) -> tuple[float, np.ndarray]:
-        s = w[0] + z @ w[1:]
-        p = _sigmoid(s)
-        value = np.sum(np.logaddexp(0.0, s) - y * s) + 0.5 * l2 * np.sum(w[1:] ** 2)
-        grad = np.concatenate([[np.sum(p - y)], z.T @ (p - y) + l2 * w[1:]])
-        return float(value), grad
-
-    w = minimize(loss, np.zeros(len(names) + 1), jac=True, method="L-BFGS-B").x
+    mean, scale, weights, bias = fit_logistic(x, y, l2)  # NaN: a cue not read for that sign
     model = ConfidenceModel(
         features=names,
         mean=tuple(map(float, mean)),
         scale=tuple(map(float, scale)),
-        weights=tuple(map(float, w[1:])),
-        bias=float(w[0]),
+        weights=tuple(map(float, weights)),
+        bias=bias,
     )
     p = model.predict(features)
     threshold, _ = best_threshold(p, y.astype(bool), n_truth)

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from signhunter.condense.logistic import column_means, sigmoid
 from signhunter.condense.trees import BoostingParams, Tree, boosted_margin, fit_boosted
 from signhunter.errors import ConfigError, ModelError
 
@@ -83,7 +84,7 @@ class BoostedConfidence:
 
         x = model_inputs(features, self.features)
         x = np.where(np.isnan(x), np.asarray(self.mean), x)
-        return np.exp(-np.logaddexp(0.0, -boosted_margin(self.base_margin, list(self.trees), x)))
+        return sigmoid(boosted_margin(self.base_margin, list(self.trees), x))
 
     def to_dict(self) -> dict:
         from signhunter.condense.confidence import KIND
@@ -160,9 +161,7 @@ def fit_boosted_confidence(
     x = features[list(names)].to_numpy(np.float64)
     if np.isinf(x).any():
         raise ValueError("a feature value is infinite")
-    read = ~np.isnan(x)  # a cue not read for a sign counts as the mean of those read
-    count = read.sum(axis=0)
-    mean = np.where(read, x, 0.0).sum(axis=0) / np.maximum(count, 1)
+    mean = column_means(x)  # a cue not read for a sign counts as the mean of those read
     filled = np.where(np.isnan(x), mean, x)
     base, trees = fit_boosted(filled, y, params)
     held_out = np.empty(len(y))
@@ -170,7 +169,7 @@ def fit_boosted_confidence(
         rest = np.setdiff1d(np.arange(len(y)), block)
         b, t = fit_boosted(filled[rest], y[rest], params)
         held_out[block] = boosted_margin(b, t, filled[block])
-    threshold = plateau_threshold(np.exp(-np.logaddexp(0.0, -held_out)), y, n_truth)
+    threshold = plateau_threshold(sigmoid(held_out), y, n_truth)
     model = BoostedConfidence(
         features=tuple(names),
         mean=tuple(map(float, mean)),

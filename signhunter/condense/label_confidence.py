@@ -15,13 +15,13 @@ in the shipped weights; kind ``label-confidence``), nothing is unpickled.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from signhunter.condense.logistic import check_logistic, fit_logistic, sigmoid, standardised
 from signhunter.errors import ConfigError, ModelError
 
 KIND = "label-confidence"  # its header's kind (signhunter.modelio)
@@ -63,28 +63,22 @@ class LabelConfidence:
     provenance: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
-        n = len(LABEL_CUES)
-        for name in ("mean", "scale", "weights"):
-            values = getattr(self, name)
-            if len(values) != n:
-                raise ConfigError(
-                    f"label confidence: {name} has {len(values)} values, expected {n} (one per "
-                    f"cue: {', '.join(LABEL_CUES)})"
-                )
-            if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
-                raise ConfigError(f"label confidence: {name} holds a value that is not finite")
-        if any(s <= 0 for s in self.scale):
-            raise ConfigError("label confidence: every scale must be > 0")
-        if not (isinstance(self.bias, (int, float)) and math.isfinite(self.bias)):
-            raise ConfigError(f"label confidence: bias must be finite, got {self.bias!r}")
+        check_logistic(
+            "label confidence",
+            len(LABEL_CUES),
+            f"cue: {', '.join(LABEL_CUES)}",
+            self.mean,
+            self.scale,
+            self.weights,
+            self.bias,
+        )
 
     def predict(self, cues: np.ndarray) -> np.ndarray:
         """The probability of each row of ``cues`` (:func:`label_cues`); a NaN cue counts as
         its mean (it adds nothing)."""
         x = np.asarray(cues, dtype=np.float64).reshape(-1, len(LABEL_CUES))
-        z = (x - np.asarray(self.mean)) / np.asarray(self.scale)
-        z = np.where(np.isnan(z), 0.0, z)
-        return np.exp(-np.logaddexp(0.0, -(self.bias + z @ np.asarray(self.weights))))
+        z = standardised(x, np.asarray(self.mean), np.asarray(self.scale))
+        return sigmoid(self.bias + z @ np.asarray(self.weights))
 
     def to_dict(self) -> dict:
         from signhunter.modelio import header_doc
@@ -130,8 +124,6 @@ def fit_label_confidence(
     """The logistic model of ``right`` (a sign's label is its truth's code) over ``cues``
     (rows of :func:`label_cues`), standardised, ridge ``l2`` on the weights, L-BFGS from zero
     (deterministic). ValueError with fewer than two signs of either kind or a cue not finite."""
-    from scipy.optimize import minimize
-
     x = np.asarray(cues, dtype=np.float64).reshape(-1, len(LABEL_CUES))
     y = np.asarray(right, dtype=np.float64)
     if len(y) != len(x):
@@ -143,24 +135,12 @@ def fit_label_confidence(
         )
     if not np.isfinite(x).all():
         raise ValueError("a label cue is not finite")
-    mean = x.mean(axis=0)
-    scale = x.std(axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
-    z = (x - mean) / scale
-
-    def loss(b: np.ndarray) -> tuple[float, np.ndarray]:
-        m = b[0] + z @ b[1:]
-        p = np.exp(-np.logaddexp(0.0, -m))
-        value = float(np.sum(np.logaddexp(0.0, m) - y * m) + 0.5 * l2 * b[1:] @ b[1:])
-        grad = np.concatenate([[np.sum(p - y)], z.T @ (p - y) + l2 * b[1:]])
-        return value, grad
-
-    b = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B").x
+    mean, scale, weights, bias = fit_logistic(x, y, l2)
     return LabelConfidence(
         mean=tuple(map(float, mean)),
         scale=tuple(map(float, scale)),
-        weights=tuple(map(float, b[1:])),
-        bias=float(b[0]),
+        weights=tuple(map(float, weights)),
+        bias=bias,
         provenance=provenance or {},
     )
 
