@@ -54,6 +54,7 @@ from signhunter.condense.inventory import (
     default_inventory_path,
     load_inventory,
 )
+from signhunter.condense.label_confidence import load_label_confidence
 from signhunter.condense.stage import condense
 from signhunter.condense.stitch import stitch_tracks
 from signhunter.evaluate.inventory import CHI2_2, read_truth_inventory, truth_inventory_file
@@ -87,6 +88,7 @@ class World:
         inv_file = truth_inventory_file(truth)
         self.truth_inv = read_truth_inventory(inv_file) if inv_file else None
         self.config = config
+        self.label_model = load_label_confidence()  # once, not at every grid point
         # no posts: each sign keeps its own position, for score() to group and share anew
         alone = replace(params, post_radius_m=0.0)
         kept = condense(tracks, config, inventory=alone).table
@@ -105,7 +107,8 @@ class World:
         )
 
     def score(self, params: InventoryParams):
-        return self.evaluate(add_inventory(self.stitched, self.base, params, self.config))
+        signs = add_inventory(self.stitched, self.base, params, self.config, self.label_model)
+        return self.evaluate(signs)
 
 
 def pooled(results) -> dict:
