@@ -141,6 +141,14 @@ def haversine_m(lat1, lon1, lat2, lon2):
     return 2 * HAVERSINE_R * np.arctan2(np.sqrt(a), np.sqrt(np.clip(1 - a, 0.0, None)))
 
 
+def shifted(lat, lon, east_m, north_m):
+    """``(lat, lon)`` moved by metres east and north on the Haversine sphere (a survey offset:
+    small against the Earth, so the local scale of the start point serves)."""
+    lat = np.asarray(lat, dtype=np.float64)
+    east = np.degrees(east_m / (HAVERSINE_R * np.cos(np.radians(lat))))
+    return lat + np.degrees(north_m / HAVERSINE_R), np.asarray(lon, dtype=np.float64) + east
+
+
 def bearing_deg(lat1, lon1, lat2, lon2):
     """Initial great-circle bearing from point 1 to point 2: degrees from north, [0, 360)."""
     lat1, lon1, lat2, lon2 = (np.radians(v) for v in _arrays(lat1, lon1, lat2, lon2))

@@ -5,6 +5,7 @@ the same configurations, and writes the same files into one run folder:
 
 ```
 RUN_DIR/cameras.parquet  detections.parquet  tracks.parquet  signs.parquet   always
+RUN_DIR/sightings.parquet                        unless sightings_threshold is None
 RUN_DIR/metrics.json  matches.parquet  report.html                           with truth
 ```
 
@@ -14,7 +15,9 @@ metrics. Detection resumes from its parts folder inside RUN_DIR when a run is in
 ``cameras.parquet`` is the survey's camera path, one row per frame (a ``frames`` table): where
 the survey looked, which ``changes`` needs to tell a removed sign from one never passed
 (docs/changes.md, "Coverage"); the detections alone know only the frames where something was
-detected.
+detected. ``sightings.parquet`` is every box down to ``sightings_threshold`` (0.1) from the same
+detection pass (:mod:`signhunter.detect.sightings`): what ``changes`` asks before it calls a sign
+of another survey removed or added (docs/changes.md, "Seen again").
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from signhunter.condense.config import CondenseConfig
-from signhunter.detect.config import DetectConfig
+from signhunter.detect.config import DEFAULT_SIGHTINGS_THRESHOLD, DetectConfig
 from signhunter.engines import EngineConfig
 from signhunter.evaluate.config import EvaluateConfig
 from signhunter.report.config import ReportConfig
@@ -50,6 +53,8 @@ class RunConfig:
     report: ReportConfig = field(default_factory=ReportConfig)
     detector_dir: str | None = None  # None: the shipped detector
     engine: EngineConfig = field(default_factory=EngineConfig)  # where the stages run
+    # every box down to this is kept in sightings.parquet (None: no sightings table)
+    sightings_threshold: float | None = DEFAULT_SIGHTINGS_THRESHOLD
 
 
 @dataclass
@@ -60,6 +65,7 @@ class RunSummary:
     segments: int = 0
     frames: int = 0
     detections: int = 0
+    sightings: int = 0  # boxes down to the sightings threshold (0: none written)
     tracks: int = 0
     signs: int = 0
     skipped_images: list[tuple[str, str]] = field(default_factory=list)
@@ -73,6 +79,8 @@ class RunSummary:
 
 # what a run writes only where the data carries truth; an earlier run's are removed otherwise
 TRUTH_FILES = ("metrics.json", "matches.parquet", "report.html")
+# what a run writes only where it was asked to (an earlier run's would describe other boxes)
+OPTIONAL_FILES = (*TRUTH_FILES, "sightings.parquet")
 
 
 def run_pipeline(
@@ -103,6 +111,11 @@ def run_pipeline(
 def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> RunSummary:
     from signhunter.changes.coverage import CAMERAS_FILE
     from signhunter.detect.parts import remove_work_dir
+    from signhunter.detect.sightings import (
+        SIGHTINGS_FILE,
+        detect_config_for_sightings,
+        split_sightings,
+    )
     from signhunter.detect.weights import model_info
     from signhunter.engines import make_engine
     from signhunter.errors import InputError
@@ -126,6 +139,9 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
         ", and run maps signs from geotagged frames: detect --boxes-only finds boxes without them",
     )
     model_info(config.detector_dir)  # a bad model folder fails before any work
+    detect_config = config.detect
+    if config.sightings_threshold is not None:  # a bad threshold, too: one pass at the lower
+        detect_config = detect_config_for_sightings(config.detect, config.sightings_threshold)
     runner = make_engine(config.engine)  # local, or a Ray cluster (signhunter.engines)
     survey = read_survey(sources)
     summary.segments, summary.frames = len(survey.segments), len(survey.frames)
@@ -142,10 +158,16 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     detected = runner.detect_survey(
         survey,
         config.detector_dir,
-        config.detect,
+        detect_config,
         work_dir=work,
         progress=lambda done, total, info="": report("detect", done, total, info),
     )
+    if config.sightings_threshold is not None:
+        detected, seen = split_sightings(
+            detected, config.detect.score_threshold, config.sightings_threshold
+        )
+        summary.sightings = len(seen.table)
+        summary.files.append(seen.write(run_dir / SIGHTINGS_FILE))
     detections, meta = detected.table, detected.metadata
     summary.detections, summary.skipped_images = len(detections), detected.summary.skipped
     summary.files.append(detected.write(run_dir / "detections.parquet"))
@@ -205,9 +227,10 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
         report("report", 1, 1, "")
         summary.seconds["report"] = clock() - t0
     # an earlier run into this folder on data with truth left its scores: they are not this
-    # run's, and `report` would show them beside the new signs
+    # run's, and `report` would show them beside the new signs (and its sightings, `changes`
+    # would read as this survey's)
     written = {Path(f).name for f in summary.files}
-    for name in TRUTH_FILES:
+    for name in OPTIONAL_FILES:
         stale = run_dir / name
         if name not in written and stale.is_file():
             stale.unlink()

@@ -73,6 +73,23 @@ def test_run_writes_every_file(run_dir):
     assert set(dets["frame"]) <= set(cameras["frame"])
 
 
+def test_run_keeps_every_box_down_to_the_sightings_threshold(run_dir):
+    """sightings.parquet holds the boxes down to 0.1 from the same detection pass; those at
+    the cut are detections.parquet itself, row for row (renumbered in the same order)."""
+    from signhunter.detect.stage import sign_here_score
+
+    dets = tables.read_table(run_dir / "detections.parquet", "detections")
+    seen = tables.read_table(run_dir / "sightings.parquet", "detections")
+    here = sign_here_score(seen)
+    assert (here >= 0.1).all() and (here < 0.5).any()  # it holds boxes under the cut
+    at_cut = seen[here >= 0.5].reset_index(drop=True).drop(columns="detection_id")
+    assert at_cut.equals(dets.drop(columns="detection_id"))
+    assert dets["detection_id"].tolist() == list(range(len(dets)))
+    assert dets.attrs["signhunter"]["score_threshold"] == 0.5
+    meta = seen.attrs["signhunter"]
+    assert meta["score_threshold"] == 0.1 and meta["role"] == "sightings"
+
+
 def test_shell_pipeline_gives_the_same_metrics(world, run_dir):
     exe = f'"{sys.executable}" -m signhunter'
     cmd = (
@@ -179,3 +196,18 @@ def test_run_on_data_without_truth_removes_an_earlier_runs_scores(world, tmp_pat
     for name in ("metrics.json", "matches.parquet", "report.html"):
         assert not (out / name).exists(), name
     assert "removed an earlier run's metrics.json, matches.parquet, report.html" in r.output
+
+
+def test_run_without_sightings_writes_none_and_removes_an_earlier_runs(world, tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "sightings.parquet").write_text("from an earlier run")
+    args = ["run", str(world), "-o", str(out), "--workers", "0", "--threads", "1"]
+    r = CliRunner().invoke(build_app(), [*args, "--sightings-threshold", "0"])
+    assert r.exit_code == 0, r.output
+    assert not (out / "sightings.parquet").exists()
+    assert "removed an earlier run's sightings.parquet (not this run's: no sightings" in r.output
+    # a threshold that is no score is refused before any work
+    r = CliRunner().invoke(build_app(), [*args, "--sightings-threshold", "1.5"])
+    assert r.exit_code != 0
+    assert "sightings threshold 1.5: expected a number in (0, 1]" in r.output

@@ -87,8 +87,9 @@ class ChangesConfig:
     min_label_score: float = 0.5
     label_trust: str = "label_score"
     coverage_m: float = 50.0
-    evidence_m: float = 15.0
+    evidence_m: float = 10.0
     evidence_frames: int = 1
+    evidence_score: float = 0.1
     min_claim_confidence: float = 0.5
 
     def __post_init__(self) -> None:
@@ -104,6 +105,14 @@ class ChangesConfig:
             self.evidence_m < 0
         ):
             raise ConfigError(f"changes: evidence_m must be >= 0 metres, got {self.evidence_m!r}")
+        if not (
+            isinstance(self.evidence_score, (int, float))
+            and not isinstance(self.evidence_score, bool)
+            and 0.0 <= self.evidence_score <= 1.0
+        ):
+            raise ConfigError(
+                f"changes: evidence_score must be in [0, 1], got {self.evidence_score!r}"
+            )
         if not (
             isinstance(self.min_claim_confidence, (int, float))
             and 0.0 <= self.min_claim_confidence <= 1.0

@@ -35,11 +35,18 @@ def cameras_of(detections: pd.DataFrame) -> pd.DataFrame:
 
 
 def detections_in(folder: Path) -> pd.DataFrame | None:
-    """The ``detections.parquet`` of a run folder (its camera poses and sightings), or None."""
+    """What a run folder saw, for the evidence test (:mod:`signhunter.changes.evidence`): its
+    ``sightings.parquet`` (every box down to the sightings threshold, which ``run`` writes)
+    where it has one, else its ``detections.parquet`` (the boxes at the detection cut), else
+    None."""
+    from signhunter.detect.sightings import SIGHTINGS_FILE
     from signhunter.tables import read_table
 
-    path = Path(folder) / "detections.parquet"
-    return read_table(path, "detections") if path.is_file() else None
+    for name in (SIGHTINGS_FILE, "detections.parquet"):
+        path = Path(folder) / name
+        if path.is_file():
+            return read_table(path, "detections")
+    return None
 
 
 def cameras_in(folder: Path, detections: pd.DataFrame | None = None) -> pd.DataFrame | None:

@@ -101,12 +101,20 @@ def _f1(p: float | None, r: float | None) -> float | None:
 
 
 def score_changes(
-    changes: pd.DataFrame, truth: pd.DataFrame, old_year: int, new_year: int, radius_m: float
+    changes: pd.DataFrame,
+    truth: pd.DataFrame,
+    old_year: int,
+    new_year: int,
+    radius_m: float,
+    poses: pd.DataFrame | None = None,
+    geometry=None,
 ) -> dict:
     """Precision, recall and F1 per change type, a confusion table, and each year's detection
     figures (module docstring). ``truth``: a ``truth_signs`` table with ``road`` and ``slot``
-    (:func:`~signhunter.changes.truth.read_truth_signs`)."""
-    events = true_changes(truth, old_year, new_year)
+    (:func:`~signhunter.changes.truth.read_truth_signs`); ``poses`` and ``geometry``
+    (:func:`~signhunter.changes.truth.read_truth_poses`, ``ViewGeometry.of_world``): a removal
+    or an addition where the other survey's camera never passed is not observable."""
+    events = true_changes(truth, old_year, new_year, poses, geometry)
     type_of = {tuple(k): c for *k, c in events[[*KEY, "change"]].itertuples(index=False)}
     labels_of = {
         tuple(k): (a, b)

@@ -20,9 +20,10 @@ import pandas as pd
 
 from signhunter.changes.config import CHANGE_TYPES, NO_CLAIM, UNCONFIRMED, UNSURVEYED, ChangesConfig
 from signhunter.changes.coverage import covered
+from signhunter.changes.evidence import confirm_unpaired, evidence_cut, split_replacements
 from signhunter.changes.pairing import COV_COLUMNS, SOURCES, pair_road, sign_covariances
 from signhunter.errors import InputError
-from signhunter.geo import HAVERSINE_R, haversine_m
+from signhunter.geo import HAVERSINE_R, haversine_m, shifted
 from signhunter.schema import CHANGES
 from signhunter.stages import StageResult
 from signhunter.tables import SIGNS, to_arrow, to_pandas
@@ -84,6 +85,8 @@ class ChangesSummary:
     missing_columns: list[str] = field(default_factory=list)  # covariance columns absent
     shifts: dict[str, dict] = field(default_factory=dict)  # road -> east_m, north_m, pairs
     coverage: list[str] = field(default_factory=list)  # the surveys whose cameras were given
+    # survey (old/new) -> the least det_score x sign_score of the boxes its evidence read
+    evidence: dict[str, float] = field(default_factory=dict)
     old_year: int | None = None
     new_year: int | None = None
     level: float = 0.99
@@ -93,14 +96,6 @@ class ChangesSummary:
     def fallback(self) -> bool:
         """Whether any sign's uncertainty came from anything but its own covariance."""
         return any(n for k, n in self.uncertainty.items() if k != SOURCES[0])
-
-
-def shifted(lat, lon, east_m, north_m):
-    """``(lat, lon)`` moved by metres east and north on the Haversine sphere (a road's survey
-    offset: small against the Earth, so the local scale of the start point serves)."""
-    lat = np.asarray(lat, dtype=np.float64)
-    east = np.degrees(east_m / (HAVERSINE_R * np.cos(np.radians(lat))))
-    return lat + np.degrees(north_m / HAVERSINE_R), np.asarray(lon, dtype=np.float64) + east
 
 
 def fused_position(o, n, cov_o: np.ndarray, cov_n: np.ndarray) -> tuple[float, float]:
@@ -202,6 +197,7 @@ def changes_metadata(config: ChangesConfig, summary: ChangesSummary, old: str, n
             "coverage_m": config.coverage_m,
             "evidence_m": config.evidence_m,
             "evidence_frames": config.evidence_frames,
+            "evidence_score": config.evidence_score,
             "min_claim_confidence": config.min_claim_confidence,
         },
         "old_source": old,
@@ -225,7 +221,9 @@ def detect_changes(
 ) -> StageResult[ChangesSummary]:
     """Pair ``old`` and ``new`` (``signs`` tables of two surveys) road by road and classify
     every sign (module docstring, :mod:`signhunter.changes.pairing`). Rows: per road (sorted),
-    the pairs in old order, then the removed, then the added signs. Raises
+    the pairs in old order (a replacement the sightings undo as its old sign, then its new
+    one: :func:`~signhunter.changes.evidence.split_replacements`), then the removed, then the
+    added signs. Raises
     :class:`SchemaError` for a table without the ``signs`` columns and :class:`InputError` when
     the two share no road.
 
@@ -300,14 +298,20 @@ def detect_changes(
             _row(road, "removed", o=o.iloc[i]) for i in sorted(set(range(len(o))) - set(p.rows))
         ]
         rows += [_row(road, "added", n=n.iloc[j]) for j in sorted(set(range(len(n))) - set(p.cols))]
-    table = _frame(rows)
+    evidence = (old_detections, new_detections, summary.shifts, config)
+    table = _frame(split_replacements(_frame(rows), *evidence).to_dict("records"))
     _coverage(table, "removed", "old", new_cameras, config.coverage_m)
     _coverage(table, "added", "new", old_cameras, config.coverage_m)
-    _evidence(table, "removed", "old", new_detections, summary.shifts, +1.0, config)
-    _evidence(table, "added", "new", old_detections, summary.shifts, -1.0, config)
+    confirm_unpaired(table, *evidence)
     _doubtful(table, "removed", "old", old, config.min_claim_confidence)
     _doubtful(table, "added", "new", new, config.min_claim_confidence)
     summary.coverage = [k for k, c in (("old", old_cameras), ("new", new_cameras)) if c is not None]
+    if config.evidence_m > 0:
+        summary.evidence = {
+            k: evidence_cut(d, config.evidence_score)
+            for k, d in (("old", old_detections), ("new", new_detections))
+            if d is not None
+        }
     for k in (*CHANGE_TYPES, *NO_CLAIM):
         summary.counts[k] = int((table["change"] == k).sum())
     meta = changes_metadata(config, summary, old_source, new_source)
@@ -342,34 +346,6 @@ def _doubtful(table, change, side, signs, min_confidence: float) -> None:
     ids = table.loc[rows, f"{side}_sign_id"]
     low = np.array([conf.get(int(i), np.nan) < min_confidence for i in ids], dtype=bool)
     table.loc[rows[low], "change"] = UNCONFIRMED
-
-
-def _evidence(table, change, side, detections, shifts, sign, config) -> None:
-    """Call ``change`` rows (removed or added) unconfirmed where the other survey's
-    ``detections`` saw a sign of their series at their place, the road's survey offset
-    (new minus old) applied in the direction ``sign`` (+1: an old place in the new survey's
-    frame)."""
-    if detections is None or table.empty or config.evidence_m <= 0:
-        return
-    from signhunter.changes.evidence import seen_again, sightings_of
-
-    sightings = sightings_of(detections)
-    roads = np.array([road_of(s) for s in sightings["segment"]], dtype=object)
-    for road in sorted(set(table["segment"])):
-        rows = table.index[(table["segment"] == road) & (table["change"] == change)]
-        mine = sightings[roads == road]
-        if mine.empty or not len(rows):
-            continue
-        shift = shifts.get(road, {"east_m": 0.0, "north_m": 0.0})
-        lat, lon = shifted(
-            table.loc[rows, f"{side}_lat"].to_numpy(np.float64),
-            table.loc[rows, f"{side}_lon"].to_numpy(np.float64),
-            sign * shift["east_m"],
-            sign * shift["north_m"],
-        )
-        labels = table.loc[rows, f"{side}_label"].astype(str).to_numpy()
-        seen = seen_again(lat, lon, labels, mine, config.evidence_m, config.evidence_frames)
-        table.loc[rows[seen], "change"] = UNCONFIRMED
 
 
 def _names(roads: dict, limit: int = 4) -> str:

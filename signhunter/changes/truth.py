@@ -11,14 +11,22 @@ is the key (road, post_id, slot); between years ``old`` and ``new`` its change i
   :data:`SAME_PLACE_M` apart);
 * ``unchanged``: the same label at the same position.
 
-A change is *observable* only where the survey that has to show it saw the sign: boxed in at
-least one frame (``annotated``) of ``old`` for a removed sign, of ``new`` for an added one, of
-both for the others. Unobservable changes are no part of the truth to score against (no
-detector can find a sign no frame shows).
+A change is *observable* only where the surveys that have to show it saw the place: for a
+pair (unchanged, moved, replaced) the sign is boxed in at least one frame (``annotated``) of
+both years; a removed sign is boxed in ``old`` *and* the ``new`` survey's camera passed its
+place; an added one is boxed in ``new`` and the ``old`` camera passed its place. "Passed" is
+the annotation's geometry on that year's true poses (``truth/poses.parquet``; the world's
+``synth.json``: :class:`ViewGeometry`): some frame had the place within the annotation's
+distances, inside the field of view, with the sign's face turned to the camera. A removal
+where the new survey never drove is no more to be found than a sign no frame shows; without
+the poses (a world written before them) only the boxing is asked. Unobservable changes are no
+part of the truth to score against.
 """
 
 from __future__ import annotations
 
+import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,11 +34,91 @@ import pandas as pd
 
 from signhunter.changes.stage import road_of
 from signhunter.errors import InputError
-from signhunter.geo import haversine_m
+from signhunter.geo import HAVERSINE_R, haversine_m
 from signhunter.tables import read_table
 
 SAME_PLACE_M = 0.01  # synth moves a post by 1.5-6 m; anything less is the same place
 KEY = ("road", "post_id", "slot")
+
+
+@dataclass(frozen=True)
+class ViewGeometry:
+    """Where a synthetic camera boxes a sign (synth's annotation rules, docs/synth.md): its
+    horizontal field of view, the distances, and how far the face may turn from the camera."""
+
+    hfov_deg: float = 65.0
+    min_distance_m: float = 5.0
+    max_distance_m: float = 100.0
+    max_facing_deg: float = 70.0
+
+    @classmethod
+    def of_world(cls, world: str | Path) -> ViewGeometry:
+        """The geometry a world was annotated with (its ``synth.json``), else the defaults."""
+        root = Path(world)
+        root = root if root.is_dir() else root.parent.parent  # WORLD/truth/signs.parquet
+        try:
+            config = json.loads((root / "synth.json").read_text()).get("config", {})
+        except (OSError, ValueError, AttributeError):
+            return cls()
+        known = {k: float(config[k]) for k in cls.__dataclass_fields__ if k in config}
+        return cls(**known)
+
+
+def read_truth_poses(world: str | Path) -> pd.DataFrame | None:
+    """``WORLD/truth/poses.parquet`` (every frame's true camera pose, per year) with ``road``,
+    or None where the world has none (given the signs file itself: the one beside it)."""
+    path = Path(world)
+    path = (path / "truth" if path.is_dir() else path.parent) / "poses.parquet"
+    if not path.is_file():
+        return None
+    poses = read_table(path, "truth_poses")
+    if "road" not in poses.columns:
+        poses["road"] = [road_of(s) for s in poses["segment"]]
+    poses["road"] = poses["road"].astype(str)
+    return poses
+
+
+def in_view(lat, lon, facing_deg, poses: pd.DataFrame, geometry: ViewGeometry) -> np.ndarray:
+    """Per place (arrays; ``facing_deg`` the azimuth its face points to, NaN: any): whether a
+    camera of ``poses`` (true positions and headings) had it within the geometry's distances,
+    inside its field of view, the face turned to the camera by at most ``max_facing_deg``."""
+    lat = np.asarray(lat, dtype=np.float64)
+    lon = np.asarray(lon, dtype=np.float64)
+    facing = np.asarray(facing_deg, dtype=np.float64)
+    if not len(lat) or poses.empty:
+        return np.zeros(len(lat), dtype=bool)
+    c_lat = poses["true_lat"].to_numpy(np.float64)[None, :]
+    c_lon = poses["true_lon"].to_numpy(np.float64)[None, :]
+    h = np.radians(poses["true_heading"].to_numpy(np.float64))[None, :]
+    north = np.radians(lat[:, None] - c_lat) * HAVERSINE_R
+    east = np.radians(lon[:, None] - c_lon) * HAVERSINE_R * np.cos(np.radians(c_lat))
+    forward = east * np.sin(h) + north * np.cos(h)
+    side = east * np.cos(h) - north * np.sin(h)
+    dist = np.hypot(east, north)
+    seen = (dist >= geometry.min_distance_m) & (dist <= geometry.max_distance_m) & (forward > 0)
+    seen &= np.abs(side) <= forward * np.tan(np.radians(geometry.hfov_deg / 2.0))
+    to_camera = np.degrees(np.arctan2(-east, -north))  # azimuth from the place to the camera
+    turn = np.abs((to_camera - facing[:, None] + 180.0) % 360.0 - 180.0)
+    seen &= ~(turn > geometry.max_facing_deg)  # NaN facing: not asked
+    return seen.any(axis=1)
+
+
+def _passed(m, mask, side, poses, year, geometry) -> np.ndarray:
+    """For the rows ``mask`` of the merged truth: whether ``year``'s cameras passed the place
+    of their ``side`` (``old``/``new``) sign, road by road."""
+    out = np.zeros(len(m), dtype=bool)
+    cams = poses[poses["year"].astype(int) == year]
+    for road in sorted(set(m.loc[mask, "road"].astype(str))):
+        rows = mask & (m["road"].astype(str) == road).to_numpy()
+        facing = m.loc[rows, f"facing_deg_{side}"] if f"facing_deg_{side}" in m else np.nan
+        out[rows] = in_view(
+            m.loc[rows, f"lat_{side}"],
+            m.loc[rows, f"lon_{side}"],
+            np.broadcast_to(np.asarray(facing, dtype=np.float64), (int(rows.sum()),)),
+            cams[cams["road"] == road],
+            geometry,
+        )
+    return out
 
 
 def read_truth_signs(world: str | Path) -> pd.DataFrame:
@@ -52,10 +140,18 @@ def read_truth_signs(world: str | Path) -> pd.DataFrame:
     return truth
 
 
-def true_changes(truth: pd.DataFrame, old_year: int, new_year: int) -> pd.DataFrame:
+def true_changes(
+    truth: pd.DataFrame,
+    old_year: int,
+    new_year: int,
+    poses: pd.DataFrame | None = None,
+    geometry: ViewGeometry | None = None,
+) -> pd.DataFrame:
     """One row per physical sign standing in either year: ``road, post_id, slot, change,
     observable``, ``old_id``/``new_id`` (its truth sign ids, None where absent),
-    ``old_label``/``new_label`` and ``distance_m`` (between its two true positions)."""
+    ``old_label``/``new_label`` and ``distance_m`` (between its two true positions).
+    ``poses`` (:func:`read_truth_poses`): a removed or added sign is observable only where the
+    other year's camera passed its place (module docstring)."""
     years = set(map(int, truth["year"]))
     for y in (old_year, new_year):
         if y not in years:
@@ -63,6 +159,7 @@ def true_changes(truth: pd.DataFrame, old_year: int, new_year: int) -> pd.DataFr
                 f"the truth has no survey of {y} (it has {', '.join(map(str, sorted(years)))})"
             )
     cols = [*KEY, "sign_id", "label", "lat", "lon", "annotated"]
+    cols += ["facing_deg"] if "facing_deg" in truth.columns else []
     standing = truth[truth["present"].astype(bool)]
     o = standing[standing["year"] == old_year][cols]
     n = standing[standing["year"] == new_year][cols]
@@ -91,6 +188,11 @@ def true_changes(truth: pd.DataFrame, old_year: int, new_year: int) -> pd.DataFr
     observable = np.where(
         change == "removed", ann_o, np.where(change == "added", ann_n, ann_o & ann_n)
     )
+    if poses is not None:
+        geometry = geometry or ViewGeometry()
+        gone, new = change == "removed", change == "added"
+        observable &= ~gone | _passed(m, gone & observable, "old", poses, new_year, geometry)
+        observable &= ~new | _passed(m, new & observable, "new", poses, old_year, geometry)
     out = pd.DataFrame(
         {
             "road": m["road"].astype(str),

@@ -78,7 +78,7 @@ def run_years(
     from signhunter.changes.coverage import surveys_in
     from signhunter.changes.scoring import score_changes
     from signhunter.changes.stage import detect_changes
-    from signhunter.changes.truth import read_truth_signs
+    from signhunter.changes.truth import ViewGeometry, read_truth_poses, read_truth_signs
     from signhunter.evaluate.metrics import metrics_json
     from signhunter.pipeline import RunConfig, run_pipeline
     from signhunter.tables import atomic_write_text, read_table
@@ -91,6 +91,8 @@ def run_years(
         candidate = years[0][1].parent / "truth" / "signs.parquet"
         truth = candidate if candidate.is_file() else None
     truth_signs = read_truth_signs(truth) if truth is not None else None  # bad truth: first
+    poses = read_truth_poses(truth) if truth is not None else None
+    geometry = ViewGeometry.of_world(truth) if truth is not None else None
     report = progress or (lambda stage, done, total, info: None)
     summary = YearsSummary(run_dir=run_dir)
     for year, folder in years:
@@ -116,7 +118,9 @@ def run_years(
         summary.changes[(y0, y1)] = result.summary
         summary.files.append(result.write(run_dir / str(y1) / CHANGES_FILE))
         if truth_signs is not None:
-            scores = score_changes(result.table, truth_signs, y0, y1, config.evaluate.radius_m)
+            scores = score_changes(
+                result.table, truth_signs, y0, y1, config.evaluate.radius_m, poses, geometry
+            )
             scores["truth"] = str(truth)
             summary.scores[(y0, y1)] = scores
             atomic_write_text(run_dir / str(y1) / SCORES_FILE, metrics_json(scores))

@@ -65,9 +65,17 @@ def changes_command(
     evidence: float = typer.Option(
         _D.evidence_m,
         "--evidence",
-        help="With detections.parquet beside the signs: a sign left unpaired that the other "
-        "survey detected (a look-alike label: one MUTCD series and look) within this many "
-        "metres is unconfirmed, not removed or added (0: off).",
+        help="With sightings.parquet (else detections.parquet) beside the signs: a sign left "
+        "unpaired that the other survey boxed (a look-alike label: one MUTCD series and look) "
+        "within this many metres is unconfirmed, not removed or added, and a replacement whose "
+        "old label the new survey still boxed there (or whose new one the old survey had) is two "
+        "unconfirmed signs (0: off).",
+    ),
+    evidence_score: float = typer.Option(
+        _D.evidence_score,
+        "--evidence-score",
+        help="The least det_score x sign_score of a box read as evidence (a table detected at "
+        "a higher cut has none under its own).",
     ),
     evidence_frames: int = typer.Option(
         _D.evidence_frames,
@@ -114,6 +122,7 @@ def changes_command(
         align=align,
         evidence_m=evidence,
         evidence_frames=evidence_frames,
+        evidence_score=evidence_score,
         min_claim_confidence=min_claim_confidence,
         min_label_score=min_label_score,
         label_trust=label_trust,
@@ -142,8 +151,9 @@ def changes_command(
 
 
 def detections_beside(signs_path: str):
-    """The ``detections.parquet`` beside a signs table (its camera poses and sightings), or
-    None (and for standard input)."""
+    """The boxes of the survey beside a signs table (``sightings.parquet``, else
+    ``detections.parquet``: its camera poses and what it saw), or None (and for standard
+    input)."""
     from signhunter.changes.coverage import detections_in
 
     return None if signs_path == "-" else detections_in(Path(signs_path).parent)
@@ -178,6 +188,11 @@ def render_changes(s, console, where: str = "") -> None:
             f"({s.counts.get(UNSURVEYED, 0)} sign(s) unsurveyed, "
             f"{s.counts.get(UNCONFIRMED, 0)} unconfirmed)",
             soft_wrap=True,
+        )
+    if s.evidence:
+        cuts = ", ".join(f"{k} {v:g}" for k, v in s.evidence.items())
+        console.print(
+            f"seen again: the other survey's boxes (down to a score of {cuts})", soft_wrap=True
         )
     if s.shifts:
         shift = ", ".join(
@@ -224,7 +239,7 @@ def evaluate_changes_command(
     it names (docs/changes.md).
     """
     from signhunter.changes.scoring import score_changes
-    from signhunter.changes.truth import read_truth_signs
+    from signhunter.changes.truth import ViewGeometry, read_truth_poses, read_truth_signs
     from signhunter.errors import ConfigError
     from signhunter.evaluate.config import EvaluateConfig
     from signhunter.evaluate.metrics import metrics_json
@@ -244,7 +259,10 @@ def evaluate_changes_command(
             f"{changes}: the changes table does not record its survey years: give --years OLD NEW"
         )
     truth_signs = read_truth_signs(truth)
-    metrics = score_changes(table, truth_signs, int(old_year), int(new_year), radius)
+    poses, geometry = read_truth_poses(truth), ViewGeometry.of_world(truth)
+    metrics = score_changes(
+        table, truth_signs, int(old_year), int(new_year), radius, poses, geometry
+    )
     metrics["truth"] = str(truth)
     text = metrics_json(metrics)
     if out == STDIO:

@@ -39,7 +39,7 @@ from signhunter.cli.options import (
     transform_option,
     workers_option,
 )
-from signhunter.detect.config import DetectConfig
+from signhunter.detect.config import DEFAULT_SIGHTINGS_THRESHOLD, DetectConfig
 from signhunter.locks import output_lock
 
 MAX_LISTED = 10
@@ -69,6 +69,17 @@ def detect_command(
     ),
     model_dir: Path | None = detector_option(),
     score_threshold: float = score_threshold_option(_D.score_threshold),
+    sightings: str | None = typer.Option(
+        None,
+        "--sightings",
+        help="Also write every box down to --sightings-threshold to this table (Parquet), from "
+        "the same pass: what changes asks of this survey (run writes it as sightings.parquet).",
+    ),
+    sightings_threshold: float = typer.Option(
+        DEFAULT_SIGHTINGS_THRESHOLD,
+        "--sightings-threshold",
+        help="The least det_score x sign_score of a box in the --sightings table.",
+    ),
     transform: str = transform_option(_D.transform),
     offsets: str = offsets_option(_D.offsets),
     batch_size: int = typer.Option(_D.batch_size, "--batch-size", help="Frames per forward pass."),
@@ -109,11 +120,12 @@ def detect_command(
     from rich.markup import escape
 
     from signhunter.detect.parts import remove_work_dir
+    from signhunter.detect.sightings import detect_config_for_sightings, split_sightings
     from signhunter.detect.weights import model_info
     from signhunter.engines import make_engine
-    from signhunter.errors import InputError
+    from signhunter.errors import ConfigError, InputError
     from signhunter.io.segments import find_segments, read_survey, refuse_box_only
-    from signhunter.tables import resolve_output
+    from signhunter.tables import STDIO, resolve_output
 
     console = stderr_console()
     out = resolve_output(output, "detections")
@@ -125,6 +137,11 @@ def detect_command(
         chunk_frames=chunk,
         boxes_only=boxes_only,
     )
+    if sightings is not None:  # one pass at the lower cut; a bad threshold fails first
+        if sightings == STDIO:
+            raise ConfigError("--sightings needs a file: standard output carries the detections")
+        sightings = resolve_output(sightings, "sightings")
+        pass_config = detect_config_for_sightings(config, sightings_threshold)
     runner = make_engine(engine_config(engine, address, actors, actor_device, actor_threads))
     if camera is not None:
         from signhunter.detect.camera import read_camera_file
@@ -159,12 +176,15 @@ def detect_command(
             result = runner.detect_survey(
                 survey,
                 model_dir,
-                config,
+                config if sightings is None else pass_config,
                 work_dir=work,
                 progress=lambda d, t, info="": bar.update(task, completed=d, info=info),
                 on_export=exported,
             )
         seconds = time.perf_counter() - t0
+        if sightings is not None:
+            result, seen = split_sightings(result, config.score_threshold, sightings_threshold)
+            console.print(f"{len(seen.table)} sightings -> {seen.write(sightings)}")
         where = result.write(out)
         if work is not None:
             remove_work_dir(work)

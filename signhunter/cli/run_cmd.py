@@ -72,6 +72,13 @@ def run_command(
     ),
     radius: float = radius_option(_D.evaluate.radius_m),
     score_threshold: float = score_threshold_option(_D.detect.score_threshold),
+    sightings_threshold: float = typer.Option(
+        _D.sightings_threshold,
+        "--sightings-threshold",
+        help="Keep every box down to this det_score x sign_score in sightings.parquet, from "
+        "the same detection pass: what changes asks of a survey before it calls a sign of "
+        "another removed or added (0: none).",
+    ),
     transform: str = transform_option(_D.detect.transform),
     offsets: str = offsets_option(_D.detect.offsets),
     workers: int = workers_option(_D.detect.num_workers),
@@ -97,8 +104,9 @@ def run_command(
 
     RUN_DIR gets detections.parquet, tracks.parquet and signs.parquet, and with truth
     metrics.json, matches.parquet and report.html: the same files, and the same metrics, as the
-    shell pipeline of the single commands; and cameras.parquet, every frame's camera pose, for
-    the coverage test of changes.
+    shell pipeline of the single commands; and cameras.parquet, every frame's camera pose, and
+    sightings.parquet, every box down to --sightings-threshold, for the coverage and evidence
+    tests of changes.
 
     A folder of yearly surveys of the same roads (OUT/2012/..., OUT/2013/..., as synth --years
     writes) runs each year into RUN_DIR/<year>/ and writes the changes from each year to the
@@ -121,6 +129,7 @@ def run_command(
         evaluate=EvaluateConfig(radius_m=radius, match_class=_D.evaluate.match_class),
         detector_dir=None if model is None else str(model),
         engine=engine_config(engine, address, actors, actor_device, actor_threads),
+        sightings_threshold=sightings_threshold or None,
     )
     set_torch_threads(threads)
     from signhunter.changes.years import survey_years
@@ -171,6 +180,19 @@ def run_command(
         )
     if summary.removed:
         names = ", ".join(Path(p).name for p in summary.removed)
-        console.print(f"removed an earlier run's {names} (no truth in these data to score)")
+        console.print(f"removed an earlier run's {names} (not this run's: {_why(summary)})")
     where = output / "report.html" if summary.metrics is not None else output
     console.print(f"run folder: {output}" + (f"; report: {where}" if summary.metrics else ""))
+
+
+def _why(summary) -> str:
+    """Why a run removed an earlier run's files from its folder."""
+    from signhunter.pipeline import TRUTH_FILES
+
+    names = {Path(p).name for p in summary.removed}
+    why = []
+    if names & set(TRUTH_FILES):
+        why.append("no truth in these data to score")
+    if names - set(TRUTH_FILES):
+        why.append("no sightings asked for")
+    return "; ".join(why)

@@ -139,6 +139,9 @@ def resample(images: torch.Tensor, windows, size: int) -> torch.Tensor:
     return roi_align(images, win, (size, size), 1.0, -1, True)
 
 
+CLASSIFY_CHUNK = 16  # crops a forward pass of the classifier takes, always (_forward_chunked)
+
+
 def crops_from_image(image, boxes, config: ClassifierConfig) -> torch.Tensor:
     """(N, 3, S, S) float crops in [0, 1], S = ``config.crop_px``, of ``boxes`` (N, 4, 0-based
     pixel edges) in ``image`` ((H, W, 3) uint8 array or (3, H, W) float tensor in [0, 1]).
@@ -162,6 +165,23 @@ def classify(
     return classify_and_refine(model, crops)[:3]
 
 
+def _forward_chunked(model: CropClassifier, crops: torch.Tensor):
+    """``model.forward_all`` over chunks of exactly :data:`CLASSIFY_CHUNK` crops, the last one
+    padded with black crops (their outputs dropped). The kernels a CPU library picks depend on
+    the batch's size (on two cores, 5 crops and 16 give results 4e-6 apart), so a crop scored
+    in a batch of any other size could come out otherwise; at one fixed size its score is its
+    own, whatever else the frame holds, and ``detect`` at one cut keeps the very boxes of a
+    pass at a lower one (:mod:`signhunter.detect.sightings`)."""
+    n = len(crops)
+    pad = -n % CLASSIFY_CHUNK
+    if pad:
+        crops = torch.cat([crops, crops.new_zeros((pad, *crops.shape[1:]))])
+    parts = [model.forward_all(c) for c in crops.split(CLASSIFY_CHUNK)]
+    logits = torch.cat([p[0] for p in parts])[:n]
+    rel = None if parts[0][1] is None else torch.cat([p[1] for p in parts])[:n]
+    return logits, rel
+
+
 def classify_and_refine(model: CropClassifier, crops: torch.Tensor):
     """:func:`classify` plus the box head's boxes, (N, 4) float32 shares of each crop square
     (None for a classifier without a box head; see :func:`refined_boxes`)."""
@@ -174,7 +194,7 @@ def classify_and_refine(model: CropClassifier, crops: torch.Tensor):
     try:
         with torch.inference_mode():
             dev = next(model.parameters()).device
-            logits, rel = model.forward_all(crops.to(dev))
+            logits, rel = _forward_chunked(model, crops.to(dev))
             p = torch.softmax(logits.float(), dim=1)
     finally:
         model.train(was)

@@ -16,6 +16,10 @@ LOSSES = ("fle", "fl")
 # The class list of a class-agnostic detector: every annotation is trained as this one class,
 # and a crop classifier (signhunter.detect.classifier) names the class afterwards.
 AGNOSTIC = ("sign",)
+# every box down to this det_score x sign_score is a survey's sightings (run's
+# sightings.parquet, signhunter.detect.sightings): chosen with changes' evidence_score on the
+# two-year worlds of seeds 6200 and 6300 (docs/changes.md, "Seen again")
+DEFAULT_SIGHTINGS_THRESHOLD = 0.1
 
 
 def _from_dict(cls, data: dict, what: str, tuple_keys: tuple[str, ...]):

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
-from changes_tables import NEW, OLD, signs, truth_world
+from changes_tables import NEW, OLD, at, signs, truth_world
 
 from signhunter.changes.scoring import score_changes
 from signhunter.changes.stage import detect_changes
-from signhunter.changes.truth import true_changes
+from signhunter.changes.truth import ViewGeometry, read_truth_poses, true_changes
 
 
 def test_true_changes_by_hand():
@@ -88,3 +88,56 @@ def test_an_unconfirmed_sign_makes_no_claim():
     assert (removed["predicted"], removed["precision"], removed["recall"]) == (0, None, 0.0)
     assert m["unconfirmed"] == 1 and m["unsurveyed"] == 0
     assert m["confusion"]["removed"]["unconfirmed"] == 1
+
+
+def poses(year, *cams):
+    """(east, north, heading) true camera poses of one year on the road seg_000."""
+    rows = []
+    for k, (east, north, heading) in enumerate(cams):
+        lat, lon = at(east, north)
+        rows.append({"segment": f"{year}/seg_000", "road": "seg_000", "year": year, "frame": k,
+                     "true_lat": lat, "true_lon": lon, "true_heading": heading})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_a_removal_is_observable_only_where_the_new_camera_passed_the_place():
+    # the removed D3-1 stands at 300 m east. A 2013 camera at 250 m heading east has it 50 m
+    # ahead, straight on: observable. One at 350 m heading east has it behind; one at 150 m
+    # has it 150 m ahead, beyond the annotation's 100 m; one at 250 m heading north has it
+    # 90 degrees aside, outside the 32.5 degree half field of view: not observable
+    truth = truth_world()
+
+    def removed(cams, facing=float("nan")):
+        t = truth.assign(facing_deg=facing)
+        events = true_changes(t, 2012, 2013, poses(2013, *cams), ViewGeometry())
+        return bool(events.loc[events["post_id"] == 3, "observable"].item())
+
+    assert removed([(250, 0, 90.0)])
+    assert not removed([(350, 0, 90.0)])
+    assert not removed([(150, 0, 90.0)])
+    assert not removed([(250, 0, 0.0)])
+    assert removed([(350, 0, 90.0), (250, 0, 90.0)])  # any frame will do
+    # the sign's face: turned west (270) it faces the camera 50 m west of it; turned east
+    # (90) the camera sees its back (180 degrees > max_facing_deg 70); north (0): 90 > 70
+    assert removed([(250, 0, 90.0)], facing=270.0)
+    assert not removed([(250, 0, 90.0)], facing=90.0)
+    assert not removed([(250, 0, 90.0)], facing=0.0)
+
+
+def test_an_addition_is_observable_only_where_the_old_camera_passed_the_place():
+    # the added M1-1 stands at 501 m: a 2012 camera at 480 m heading east saw its place
+    events = true_changes(truth_world(), 2012, 2013, poses(2012, (480, 0, 90.0)))
+    assert events.loc[events["post_id"] == 4, "observable"].item()
+    events = true_changes(truth_world(), 2012, 2013, poses(2012, (520, 0, 90.0)))
+    assert not events.loc[events["post_id"] == 4, "observable"].item()
+    # the pairs ask only the boxing, as without poses
+    assert events.loc[events["post_id"] == 0, "observable"].item()
+
+
+def test_the_view_geometry_is_the_worlds(tmp_path):
+    import json
+
+    (tmp_path / "synth.json").write_text(json.dumps({"config": {"hfov_deg": 90.0, "seed": 1}}))
+    assert ViewGeometry.of_world(tmp_path) == ViewGeometry(hfov_deg=90.0)
+    assert ViewGeometry.of_world(tmp_path / "nothing") == ViewGeometry()
+    assert read_truth_poses(tmp_path) is None  # a world without truth/poses.parquet

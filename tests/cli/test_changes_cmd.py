@@ -88,10 +88,16 @@ def test_run_folders_lend_their_detections_for_coverage_and_evidence(tmp_path):
     df = read_table(out, "changes")
     assert df.loc[df["old_label"] == "D3-1", "change"].item() == "unconfirmed"
     assert df.loc[df["new_label"] == "M1-1", "change"].item() == "added"
-    assert df.attrs["signhunter"]["changes"]["evidence_m"] == 15.0
-    res = invoke("changes", tmp_path / "old", tmp_path / "new", "-o", out, "--evidence", "0")
-    assert res.exit_code == 0, res.output
-    assert read_table(out, "changes").query("old_label == 'D3-1'")["change"].item() == "removed"
+    assert df.attrs["signhunter"]["changes"]["evidence_m"] == 10.0
+    assert "seen again: the other survey's boxes (down to a score of old 0.1, new 0.1)" in (
+        res.output
+    )
+    for extra in (["--evidence", "0"], ["--evidence-score", "0.95"]):  # the box scores 0.9
+        res = invoke("changes", tmp_path / "old", tmp_path / "new", "-o", out, *extra)
+        assert res.exit_code == 0, res.output
+        changes = read_table(out, "changes")
+        assert changes.query("old_label == 'D3-1'")["change"].item() == "removed", extra
+    assert changes.attrs["signhunter"]["changes"]["evidence_score"] == 0.95
 
 
 def test_a_run_folders_camera_path_covers_frames_without_detections(tmp_path):

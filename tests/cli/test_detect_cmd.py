@@ -128,6 +128,31 @@ def test_a_zero_byte_image_is_named_and_counted(trained, tmp_path):
     assert meta["skipped_images"] == [str(first)]
 
 
+def test_detect_writes_its_sightings_from_the_same_pass(trained, tmp_path):
+    """--sightings: every box down to --sightings-threshold; the detections are those a pass at
+    the cut gives, row for row."""
+    from signhunter.detect.stage import sign_here_score
+    from signhunter.tables import read_table
+
+    root, model, _ = trained
+    plain, out, seen = tmp_path / "plain.parquet", tmp_path / "d.parquet", tmp_path / "s.parquet"
+    assert detect(root, plain, model, "--score-threshold", 0.02).exit_code == 0
+    r = detect(root, out, model, "--score-threshold", 0.02, "--sightings", seen,
+               "--sightings-threshold", 0.01)  # fmt: skip
+    assert r.exit_code == 0, r.output
+    dets, low = read_table(out, "detections"), read_table(seen, "detections")
+    assert read_table(plain, "detections").equals(dets)
+    assert len(low) > len(dets) and (sign_here_score(low) >= 0.01).all()
+    assert f"{len(low)} sightings -> {seen}" in r.output
+    assert low.attrs["signhunter"]["role"] == "sightings"
+    for bad, why in (
+        (["--sightings", "-"], "--sightings needs a file"),
+        (["--sightings", seen, "--sightings-threshold", 0], "sightings threshold 0.0"),
+    ):
+        r = detect(root, tmp_path / "x.parquet", model, "--score-threshold", 0.02, *bad)
+        assert r.exit_code != 0 and why in r.output, r.output
+
+
 def test_a_second_detect_into_the_same_output_is_refused(trained, tmp_path):
     from signhunter.locks import output_lock
 

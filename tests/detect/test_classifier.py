@@ -84,6 +84,22 @@ def test_classify_gives_labels_class_and_sign_probabilities():
     assert (sign == 1).all()  # no background class: every crop is a sign
 
 
+def test_a_crops_scores_do_not_depend_on_the_crops_beside_it():
+    """The classifier runs on chunks of CLASSIFY_CHUNK crops whatever their number, so a crop
+    scores the same alone, among a few, or after a frame's worth of others (a CPU library's
+    kernels for 1-6 crops and for 16 differ in the last bits)."""
+    from signhunter.detect.classifier import CLASSIFY_CHUNK, classify_and_refine
+
+    torch.manual_seed(0)
+    model = CropClassifier(ClassifierConfig(classes=("a", "b", BACKGROUND), box_head=True))
+    crops = torch.rand(2 * CLASSIFY_CHUNK + 3, 3, 40, 40)
+    whole = classify_and_refine(model, crops)
+    for start, stop in ((0, 1), (0, 5), (3, 9), (CLASSIFY_CHUNK - 1, 2 * CLASSIFY_CHUNK + 3)):
+        part = classify_and_refine(model, crops[start:stop])
+        for a, b in zip(part, whole, strict=True):
+            np.testing.assert_array_equal(a, b[start:stop])
+
+
 def test_the_background_class_is_never_the_label_and_vetoes_by_its_mass():
     classes = ("a", "b", BACKGROUND)
     model = CropClassifier(ClassifierConfig(classes=classes))
