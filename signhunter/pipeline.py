@@ -79,8 +79,6 @@ class RunSummary:
 
 # what a run writes only where the data carries truth; an earlier run's are removed otherwise
 TRUTH_FILES = ("metrics.json", "matches.parquet", "report.html")
-# what a run writes only where it was asked to (an earlier run's would describe other boxes)
-OPTIONAL_FILES = (*TRUTH_FILES, "sightings.parquet")
 
 
 def run_pipeline(
@@ -151,6 +149,12 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
     Path(run_dir).mkdir(parents=True, exist_ok=True)
     cameras = survey.frames[list(FRAMES.names)]
     summary.files.append(write_table(cameras, Path(run_dir) / CAMERAS_FILE, "frames"))
+
+    # an earlier run's sightings describe other boxes: gone before this run detects anew
+    stale = run_dir / SIGHTINGS_FILE
+    if config.sightings_threshold is None and stale.is_file():
+        stale.unlink()
+        summary.removed.append(str(stale))
 
     # --- detect (resumable: finished parts survive an interrupted run)
     t0 = clock()
@@ -227,10 +231,9 @@ def _run(paths, run_dir: Path, config: RunConfig, progress: Progress | None) -> 
         report("report", 1, 1, "")
         summary.seconds["report"] = clock() - t0
     # an earlier run into this folder on data with truth left its scores: they are not this
-    # run's, and `report` would show them beside the new signs (and its sightings, `changes`
-    # would read as this survey's)
+    # run's, and `report` would show them beside the new signs
     written = {Path(f).name for f in summary.files}
-    for name in OPTIONAL_FILES:
+    for name in TRUTH_FILES:
         stale = run_dir / name
         if name not in written and stale.is_file():
             stale.unlink()

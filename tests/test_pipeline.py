@@ -75,7 +75,9 @@ def test_run_writes_every_file(run_dir):
 
 def test_run_keeps_every_box_down_to_the_sightings_threshold(run_dir):
     """sightings.parquet holds the boxes down to 0.1 from the same detection pass; those at
-    the cut are detections.parquet itself, row for row (renumbered in the same order)."""
+    the cut are detections.parquet itself, row for row (renumbered in the same order). That
+    these are the boxes of a pass at the cut is test_the_four_commands_write_the_tables_run_
+    writes (detect at 0.5 against run's detections, byte for byte)."""
     from signhunter.detect.stage import sign_here_score
 
     dets = tables.read_table(run_dir / "detections.parquet", "detections")

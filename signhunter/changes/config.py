@@ -30,6 +30,12 @@ Where each default comes from (docs/changes.md):
   trusted: the pair is judged by position only. Where a table lacks ``label_confidence``,
   its ``label_score`` stands in (a table written before it), so the two tables may then be
   read by different columns against the one cut.
+* ``look_alike_changes`` (off): a label change between two codes of one look (one MUTCD
+  series and one shape and colours: :func:`~signhunter.condense.stitch.look_alike`, ``D10-2``
+  and ``D10-3``) is not trusted either: those are the codes a reading confuses, and the other
+  survey's boxes cannot tell the change from a misreading (each survey's own boxes of its sign
+  have the other's look). On the two-year worlds of seeds 6200 and 6300 all such claims were
+  wrong (docs/changes.md, "Seen again").
 * ``coverage_m`` 50 m: with the camera poses of the other survey (its detections), a sign left
   without a partner is ``unsurveyed`` instead of removed (or added) unless one of that survey's
   frames had it in view within this many metres ahead (:mod:`signhunter.changes.coverage`).
@@ -86,6 +92,7 @@ class ChangesConfig:
     min_align_pairs: int = 3
     min_label_score: float = 0.5
     label_trust: str = "label_score"
+    look_alike_changes: bool = False
     coverage_m: float = 50.0
     evidence_m: float = 10.0
     evidence_frames: int = 1
@@ -132,6 +139,9 @@ class ChangesConfig:
             raise ConfigError(
                 f"changes: min_label_score must be in [0, 1], got {self.min_label_score!r}"
             )
+        if not isinstance(self.look_alike_changes, bool):
+            got = self.look_alike_changes
+            raise ConfigError(f"changes: look_alike_changes must be true or false, got {got!r}")
         if not isinstance(self.evidence_frames, int) or self.evidence_frames < 1:
             raise ConfigError(
                 f"changes: evidence_frames must be a positive integer, got {self.evidence_frames!r}"

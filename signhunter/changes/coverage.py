@@ -37,16 +37,27 @@ def cameras_of(detections: pd.DataFrame) -> pd.DataFrame:
 def detections_in(folder: Path) -> pd.DataFrame | None:
     """What a run folder saw, for the evidence test (:mod:`signhunter.changes.evidence`): its
     ``sightings.parquet`` (every box down to the sightings threshold, which ``run`` writes)
-    where it has one, else its ``detections.parquet`` (the boxes at the detection cut), else
-    None."""
+    where it has one from the pass its ``detections.parquet`` came from (the same model and
+    segments in both tables' metadata: detections made again by hand beside an older run's
+    sightings are not described by them), else its ``detections.parquet`` (the boxes at the
+    detection cut), else None."""
     from signhunter.detect.sightings import SIGHTINGS_FILE
     from signhunter.tables import read_table
 
-    for name in (SIGHTINGS_FILE, "detections.parquet"):
-        path = Path(folder) / name
-        if path.is_file():
-            return read_table(path, "detections")
-    return None
+    folder = Path(folder)
+    dets_path, seen_path = folder / "detections.parquet", folder / SIGHTINGS_FILE
+    dets = read_table(dets_path, "detections") if dets_path.is_file() else None
+    if seen_path.is_file():
+        seen = read_table(seen_path, "detections")
+        if dets is None or _one_pass(seen, dets):
+            return seen
+    return dets
+
+
+def _one_pass(a: pd.DataFrame, b: pd.DataFrame) -> bool:
+    """Whether two detections tables say they come of one model over one set of segments."""
+    meta_a, meta_b = (t.attrs.get("signhunter", {}) or {} for t in (a, b))
+    return all(meta_a.get(k) == meta_b.get(k) for k in ("model_sha256", "segments"))
 
 
 def cameras_in(folder: Path, detections: pd.DataFrame | None = None) -> pd.DataFrame | None:

@@ -13,12 +13,14 @@ where there is none.
   sightings hold at least ``evidence_frames`` frames with a box of a look-alike label (one MUTCD
   series, and one shape and colours where the sign catalogue knows both codes:
   :func:`look_alike`) within ``evidence_m`` of its place (after the road's survey offset).
-* A replacement (old label A, new label B at one place) is a claim that A is gone and B is
-  new: where the new survey's sightings hold A's look at the old sign's place, or the old
-  survey's hold B's look at the new sign's place, the two signs are most likely two signs of
-  one post each survey mapped one of. The pair is split (:func:`split_replacements`) and each
-  of its signs is judged as a sign without a partner: the one the other survey saw is
-  unconfirmed, the other removed (added) where that survey's camera passed it.
+* A replacement (old label A, new label B at one place, of different looks) is a claim that A
+  is gone and B is new: where the new survey's sightings hold A's look at the old sign's place,
+  or the old survey's hold B's look at the new sign's place, the two signs are most likely two
+  signs of one post each survey mapped one of. The pair is split (:func:`split_replacements`)
+  and each of its signs is judged as a sign without a partner: the one the other survey saw is
+  unconfirmed, the other removed (added) where that survey's camera passed it. A and B of one
+  look (a speed limit replaced by another) are not tested: each survey's own boxes of its sign
+  have the other's look.
 
 Like ``unsurveyed``, ``unconfirmed`` makes no claim (docs/changes.md, "Seen again").
 """
@@ -41,7 +43,7 @@ _PAIR_COLUMNS = ("distance_m", "d2", "east_m", "north_m", "sigma_m", "fused_lat"
 def sightings_of(detections: pd.DataFrame, min_score: float = 0.0) -> pd.DataFrame:
     """The columns :func:`seen_again` needs, rows with a position and scoring at least
     ``min_score`` (``det_score x sign_score``, or ``score`` of a one-stage table; a table with
-    neither is taken whole), and each label's look (:func:`look_alike`)."""
+    neither is taken whole), each label's look (:func:`look_alike`) and each row's road."""
     from signhunter.detect.stage import sign_here_score
 
     rows = detections
@@ -49,6 +51,7 @@ def sightings_of(detections: pd.DataFrame, min_score: float = 0.0) -> pd.DataFra
         rows = detections[sign_here_score(detections).to_numpy(np.float64) >= min_score]
     out = rows[list(DETECTION_COLUMNS)].dropna(subset=["lat", "lon"]).copy()
     out["look"] = [look_alike(x) for x in out["label"].astype(str)]
+    out["road"] = [_road(x) for x in out["segment"]]
     return out.reset_index(drop=True)
 
 
@@ -89,7 +92,9 @@ def seen_again(
     return out
 
 
-def _sightings(old_detections, new_detections, config) -> dict[str, pd.DataFrame]:
+def survey_sightings(old_detections, new_detections, config) -> dict[str, pd.DataFrame]:
+    """``{"old": ..., "new": ...}``: each given survey's boxes as :func:`sightings_of` reads
+    them down to ``config.evidence_score`` (a survey without a table is left out)."""
     return {
         side: sightings_of(dets, config.evidence_score)
         for side, dets in (("old", old_detections), ("new", new_detections))
@@ -97,17 +102,25 @@ def _sightings(old_detections, new_detections, config) -> dict[str, pd.DataFrame
     }
 
 
-def split_replacements(table, old_detections, new_detections, shifts, config) -> pd.DataFrame:
+def split_replacements(table, seen: dict, shifts: dict, config) -> pd.DataFrame:
     """The changes table with each replacement the sightings undo (module docstring) split
     into its two signs, the old one ``removed`` where the pair was and the new one ``added``
     after it, for the tests of unpaired signs to judge (coverage, :func:`confirm_unpaired`).
-    ``shifts``: road -> the survey offset (new minus old, ``east_m``/``north_m``); ``config``:
-    a ``ChangesConfig``."""
+    ``seen``: :func:`survey_sightings`; ``shifts``: road -> the survey offset (new minus old,
+    ``east_m``/``north_m``); ``config``: a ``ChangesConfig``."""
     if table.empty or config.evidence_m <= 0:
         return table
-    seen = _sightings(old_detections, new_detections, config)
     split = np.zeros(len(table), dtype=bool)
-    pairs = (table["change"] == "replaced").to_numpy()
+    # a replacement by a code of the same look (R2-1 by R2-2, a speed limit by another) cannot
+    # be told from the sightings: each survey's own boxes of its sign have the other's look
+    looks_apart = np.array(
+        [
+            look_alike(str(a)) != look_alike(str(b))
+            for a, b in zip(table["old_label"], table["new_label"], strict=True)
+        ],
+        dtype=bool,
+    )
+    pairs = (table["change"] == "replaced").to_numpy() & looks_apart
     for road in sorted(set(table.loc[pairs, "segment"])):
         rows = pairs & (table["segment"] == road).to_numpy()
         shift = shifts.get(road, {"east_m": 0.0, "north_m": 0.0})
@@ -118,13 +131,12 @@ def split_replacements(table, old_detections, new_detections, shifts, config) ->
     return _split(table, split) if split.any() else table
 
 
-def confirm_unpaired(table, old_detections, new_detections, shifts, config) -> None:
+def confirm_unpaired(table, seen: dict, shifts: dict, config) -> None:
     """Call each removed (added) sign ``unconfirmed`` in place where the new (old) survey's
     sightings saw its look at its place (module docstring; arguments as
     :func:`split_replacements`)."""
     if table.empty or config.evidence_m <= 0:
         return
-    seen = _sightings(old_detections, new_detections, config)
     for road in sorted(set(table["segment"])):
         shift = shifts.get(road, {"east_m": 0.0, "north_m": 0.0})
         on_road = (table["segment"] == road).to_numpy()
@@ -144,7 +156,7 @@ def _seen(table, rows, side, sightings, road, shift, sign, config) -> np.ndarray
     their ``side`` sign's look at its place, moved by ``sign`` x the road's offset."""
     if not rows.any():
         return np.zeros(0, dtype=bool)
-    mine = sightings[sightings["segment"].map(_road) == road]
+    mine = sightings[sightings["road"] == road]
     lat, lon = shifted(
         table.loc[rows, f"{side}_lat"].to_numpy(np.float64),
         table.loc[rows, f"{side}_lon"].to_numpy(np.float64),

@@ -34,6 +34,7 @@ import pandas as pd
 
 from signhunter.assignment import assign
 from signhunter.changes.config import SLOT_COST, ChangesConfig
+from signhunter.condense.stitch import look_alike
 from signhunter.geo import HAVERSINE_R, angle_diff_deg
 
 COV_COLUMNS = ("cov_ee_m2", "cov_en_m2", "cov_nn_m2")
@@ -99,11 +100,16 @@ def _refused(old: pd.DataFrame, new: pd.DataFrame, facing_gate_deg: float) -> np
 
 
 def _label_differs(
-    old: pd.DataFrame, new: pd.DataFrame, min_score: float, trust: str = "label_score"
+    old: pd.DataFrame,
+    new: pd.DataFrame,
+    min_score: float,
+    trust: str = "label_score",
+    look_alike_changes: bool = True,
 ) -> np.ndarray:
     """(n_old, n_new) True where the labels differ and the difference is trusted (both scores
     at least ``min_score`` in the column ``trust``, a table without it read by its
-    ``label_score``; a table without either trusted)."""
+    ``label_score``; a table without either trusted; and, without ``look_alike_changes``, the
+    two labels of different looks: :func:`~signhunter.condense.stitch.look_alike`)."""
     lo = old["label"].astype(str).to_numpy()[:, None]
     ln = new["label"].astype(str).to_numpy()[None, :]
     so, sn = (_column(t, trust if trust in t else "label_score") for t in (old, new))
@@ -111,6 +117,12 @@ def _label_differs(
     with np.errstate(invalid="ignore"):
         doubt |= (np.isfinite(so) & (so < min_score))[:, None]
         doubt |= (np.isfinite(sn) & (sn < min_score))[None, :]
+    if not look_alike_changes:  # codes of one look are what a reading confuses
+        look_o = [look_alike(x) for x in lo[:, 0]]
+        look_n = [look_alike(x) for x in ln[0]]
+        doubt |= np.array([[a == b for b in look_n] for a in look_o], dtype=bool).reshape(
+            doubt.shape
+        )
     return (lo != ln) & ~doubt
 
 
@@ -158,7 +170,9 @@ def pair_road(
     lat0, lon0 = float(both["lat"].mean()), float(both["lon"].mean())
     xo, xn = _en(old, lat0, lon0), _en(new, lat0, lon0)
     refused = _refused(old, new, config.facing_gate_deg)
-    differs = _label_differs(old, new, config.min_label_score, config.label_trust)
+    differs = _label_differs(
+        old, new, config.min_label_score, config.label_trust, config.look_alike_changes
+    )
     shift, n_align = np.zeros(2), 0
     if config.align:
         dist = np.linalg.norm(xn[None, :, :] - xo[:, None, :], axis=-1)

@@ -20,7 +20,12 @@ import pandas as pd
 
 from signhunter.changes.config import CHANGE_TYPES, NO_CLAIM, UNCONFIRMED, UNSURVEYED, ChangesConfig
 from signhunter.changes.coverage import covered
-from signhunter.changes.evidence import confirm_unpaired, evidence_cut, split_replacements
+from signhunter.changes.evidence import (
+    confirm_unpaired,
+    evidence_cut,
+    split_replacements,
+    survey_sightings,
+)
 from signhunter.changes.pairing import COV_COLUMNS, SOURCES, pair_road, sign_covariances
 from signhunter.errors import InputError
 from signhunter.geo import HAVERSINE_R, haversine_m, shifted
@@ -194,6 +199,7 @@ def changes_metadata(config: ChangesConfig, summary: ChangesSummary, old: str, n
             "min_align_pairs": config.min_align_pairs,
             "min_label_score": config.min_label_score,
             "label_trust": config.label_trust,
+            "look_alike_changes": config.look_alike_changes,
             "coverage_m": config.coverage_m,
             "evidence_m": config.evidence_m,
             "evidence_frames": config.evidence_frames,
@@ -298,7 +304,8 @@ def detect_changes(
             _row(road, "removed", o=o.iloc[i]) for i in sorted(set(range(len(o))) - set(p.rows))
         ]
         rows += [_row(road, "added", n=n.iloc[j]) for j in sorted(set(range(len(n))) - set(p.cols))]
-    evidence = (old_detections, new_detections, summary.shifts, config)
+    seen = survey_sightings(old_detections, new_detections, config) if config.evidence_m else {}
+    evidence = (seen, summary.shifts, config)
     table = _frame(split_replacements(_frame(rows), *evidence).to_dict("records"))
     _coverage(table, "removed", "old", new_cameras, config.coverage_m)
     _coverage(table, "added", "new", old_cameras, config.coverage_m)

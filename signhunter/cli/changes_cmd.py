@@ -67,9 +67,9 @@ def changes_command(
         "--evidence",
         help="With sightings.parquet (else detections.parquet) beside the signs: a sign left "
         "unpaired that the other survey boxed (a look-alike label: one MUTCD series and look) "
-        "within this many metres is unconfirmed, not removed or added, and a replacement whose "
-        "old label the new survey still boxed there (or whose new one the old survey had) is two "
-        "unconfirmed signs (0: off).",
+        "within this many metres is unconfirmed, not removed or added; a replacement whose old "
+        "label's look the new survey still boxed there (or whose new one the old survey had) "
+        "is split, each sign judged as unpaired (0: off).",
     ),
     evidence_score: float = typer.Option(
         _D.evidence_score,
@@ -94,6 +94,12 @@ def changes_command(
         help="The column a label change is trusted by: label_score (the vote's share) or "
         "label_confidence (the probability that the label is right; a table without it is "
         "read by its label_score).",
+    ),
+    look_alike_changes: bool = typer.Option(
+        _D.look_alike_changes,
+        "--look-alike-changes/--no-look-alike-changes",
+        help="Trust a label change between two codes of one look (one MUTCD series and look, "
+        "D10-2 and D10-3: the codes a reading confuses) as a replacement.",
     ),
     min_claim_confidence: float = typer.Option(
         _D.min_claim_confidence,
@@ -126,6 +132,7 @@ def changes_command(
         min_claim_confidence=min_claim_confidence,
         min_label_score=min_label_score,
         label_trust=label_trust,
+        look_alike_changes=look_alike_changes,
     )
     dest = resolve_output(output, "changes table")
     old, new = (str(Path(p) / "signs.parquet") if Path(p).is_dir() else p for p in (old, new))

@@ -140,6 +140,8 @@ def detect_command(
     if sightings is not None:  # one pass at the lower cut; a bad threshold fails first
         if sightings == STDIO:
             raise ConfigError("--sightings needs a file: standard output carries the detections")
+        if out != STDIO and Path(sightings).resolve() == Path(out).resolve():
+            raise ConfigError(f"--sightings {sightings} is the detections' own output (-o)")
         sightings = resolve_output(sightings, "sightings")
         pass_config = detect_config_for_sightings(config, sightings_threshold)
     runner = make_engine(engine_config(engine, address, actors, actor_device, actor_threads))

@@ -22,8 +22,8 @@ from signhunter.detect.config import DetectConfig
 
 MANIFEST = "manifest.json"
 # the part files' format (2: sign_score, offsets from the range model; 3: file signatures;
-# 4: the frames' time)
-PARTS_VERSION = 4
+# 4: the frames' time; 5: the crop classifier on fixed chunks, scores a few 1e-6 apart)
+PARTS_VERSION = 5
 
 
 def run_key(

@@ -75,6 +75,19 @@ def test_a_replacement_stands_where_the_sightings_say_nothing_against_it():
         assert r.table["change"].tolist() == ["replaced"], dets
 
 
+def test_a_label_change_within_one_look_is_no_replacement_and_is_not_tested():
+    # R2-1 and R2-2 at one place: codes of one look (series R2) are what a reading confuses,
+    # so by default the change is not trusted and the pair is one unchanged sign. Trusted
+    # (look_alike_changes), it is a replacement the sightings cannot judge: each survey's own
+    # boxes of its sign have the other's look, so it is not split
+    old, new = [(0, "R2-1", 0, 0)], [(10, "R2-2", 0.5, 0)]
+    both = {"old_detections": sightings((1, "R2-1", 0, 0, 0.9)),
+            "new_detections": sightings((3, "R2-2", 0.5, 0, 0.9))}  # fmt: skip
+    assert changes(old, new, **both).table["change"].tolist() == ["unchanged"]
+    trusted = replace(CFG, look_alike_changes=True)
+    assert changes(old, new, trusted, **both).table["change"].tolist() == ["replaced"]
+
+
 def test_the_evidence_reads_the_boxes_down_to_evidence_score():
     # a removed D10-2 (and a W1-1 added 300 m on): the new survey boxed a D10-3 at the
     # D10-2's place scoring 0.3 (det x sign)
@@ -115,3 +128,21 @@ def test_a_run_folder_is_read_by_its_sightings_where_it_has_them(tmp_path):
 def test_a_bad_evidence_score_is_refused(bad):
     with pytest.raises(ConfigError, match="evidence_score must be in"):
         ChangesConfig(evidence_score=bad)
+    with pytest.raises(ConfigError, match="look_alike_changes must be true or false"):
+        ChangesConfig(look_alike_changes="yes")
+
+
+def test_sightings_of_another_pass_than_the_detections_are_not_read(tmp_path):
+    # detections made again with another model beside an older run's sightings: the folder is
+    # read by its detections
+    low = sightings((5, "D10-3", 1, 0, 0.6), (6, "D10-3", 1, 0, 0.2))
+    dets = sightings((5, "D10-3", 1, 0, 0.6), threshold=0.5)
+    for table, name, model in ((dets, "detections.parquet", "b"), (low, "sightings.parquet", "a")):
+        full = table.assign(
+            detection_id=range(len(table)), image="i.jpg", camera_lat=0.0, camera_lon=0.0,
+            camera_heading=0.0, x1=0.0, y1=0.0, x2=1.0, y2=1.0, score=table["det_score"],
+            forward_m=1.0, left_m=0.0,
+        )  # fmt: skip
+        meta = dict(table.attrs["signhunter"], model_sha256=model)
+        write_table(full, tmp_path / name, "detections", metadata=meta)
+    assert len(detections_in(tmp_path)) == 1  # the detections: another model's

@@ -39,7 +39,7 @@ def test_every_change_type_by_hand():
     assert old[1].d2 == pytest.approx(50.0)
     assert old[1].distance_m == pytest.approx(20.0, abs=1e-6)
     # another label 0.71 m away: d2 = (0.25 + 0.25) / 8 = 0.0625: replaced
-    assert old[2].change == "replaced" and (old[2].old_label, old[2].new_label) == ("R2-1", "R2-2")
+    assert old[2].change == "replaced" and (old[2].old_label, old[2].new_label) == ("R2-1", "R3-1")
     assert old[2].d2 == pytest.approx(0.0625)
     # D3-1 has no partner: removed (mapped at its old place); M1-1 (new) added
     assert old[3].change == "removed" and math.isnan(old[3].distance_m)
@@ -72,7 +72,7 @@ def test_beyond_the_gate_is_removed_and_added():
 
 def test_another_label_not_at_the_same_place_is_not_replaced():
     # 10 m and another label: d2 = 100 / 8 = 12.5 > 9.21: two signs, removed and added
-    r = detect_changes(signs([(0, "R2-1", 0, 0)]), signs([(1, "R2-2", 10, 0)]), SIGMA2)
+    r = detect_changes(signs([(0, "R2-1", 0, 0)]), signs([(1, "R3-1", 10, 0)]), SIGMA2)
     assert sorted(r.table["change"]) == ["added", "removed"]
 
 
@@ -189,16 +189,16 @@ def test_opposite_facing_or_side_is_never_paired():
 
 def test_a_doubtful_label_is_no_replacement():
     old = signs([(0, "R2-1", 0, 0)], label_score=[0.9])
-    new = signs([(1, "R2-2", 0.5, 0)], label_score=[0.3])
+    new = signs([(1, "R3-1", 0.5, 0)], label_score=[0.3])
     assert detect_changes(old, new).table["change"].tolist() == ["unchanged"]
-    new = signs([(1, "R2-2", 0.5, 0)], label_score=[0.8])
+    new = signs([(1, "R3-1", 0.5, 0)], label_score=[0.8])
     assert detect_changes(old, new).table["change"].tolist() == ["replaced"]
 
 
 def test_a_label_change_trusted_by_the_label_confidence():
     # both votes unanimous (share 1), but the new sign's label is a guess (confidence 0.3)
     old = signs([(0, "R2-1", 0, 0)], label_score=[1.0], label_confidence=[0.95])
-    new = signs([(1, "R2-2", 0.5, 0)], label_score=[1.0], label_confidence=[0.3])
+    new = signs([(1, "R3-1", 0.5, 0)], label_score=[1.0], label_confidence=[0.3])
     by = ChangesConfig(label_trust="label_confidence")
     assert detect_changes(old, new).table["change"].tolist() == ["replaced"]  # by the share
     assert detect_changes(old, new, by).table["change"].tolist() == ["unchanged"]

@@ -37,7 +37,7 @@ def test_a_perfect_prediction_scores_one():
 
 
 def test_wrong_predictions_by_hand():
-    # 2013 as predicted: the moved W1-1 missed (not detected), the R2-2 read as R2-1 (so the
+    # 2013 as predicted: the moved W1-1 missed (not detected), the R3-1 read as R2-1 (so the
     # replacement is called unchanged), a false sign at 700 m, and a sign at the unobservable
     # post 5 detected in 2013
     new = signs([(10, "R1-1", 3, 0), (12, "R2-1", 200.5, 0.5), (13, "M1-1", 500, 0),

@@ -49,6 +49,10 @@ def test_changes_options_reach_the_stage(tables, tmp_path):
     assert res.exit_code == 0, res.output
     changes = read_table(out, "changes").attrs["signhunter"]["changes"]
     assert changes["label_trust"] == "label_confidence" and changes["min_label_score"] == 0.5
+    assert changes["look_alike_changes"] is False
+    res = invoke("changes", old, new, "-o", out, "--look-alike-changes")
+    assert res.exit_code == 0, res.output
+    assert read_table(out, "changes").attrs["signhunter"]["changes"]["look_alike_changes"]
     res = invoke("changes", old, new, "-o", out, "--label-trust", "votes")
     assert res.exit_code != 0 and "expected one of label_score, label_confidence" in res.output
     assert "Traceback" not in res.output

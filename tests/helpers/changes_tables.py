@@ -17,11 +17,11 @@ def signs(items, segment: str = "seg_000", **extra) -> pd.DataFrame:
     return df
 
 
-# one road, two years: post 0 unchanged, post 1 moved 20 m, post 2 replaced (R2-1 -> R2-2),
+# one road, two years: post 0 unchanged, post 1 moved 20 m, post 2 replaced (R2-1 -> R3-1),
 # post 3 removed, post 4 added; post 5 unchanged but never boxed in 2013 (unobservable)
 OLD = [(0, "R1-1", 0.0, 0.0), (1, "W1-1", 100.0, 0.0), (2, "R2-1", 200.0, 0.0),
        (3, "D3-1", 300.0, 0.0)]  # fmt: skip
-NEW = [(10, "R1-1", 3.0, 0.0), (11, "W1-1", 120.0, 0.0), (12, "R2-2", 200.5, 0.5),
+NEW = [(10, "R1-1", 3.0, 0.0), (11, "W1-1", 120.0, 0.0), (12, "R3-1", 200.5, 0.5),
        (13, "M1-1", 500.0, 0.0)]  # fmt: skip
 
 
@@ -53,7 +53,7 @@ def truth_world() -> pd.DataFrame:
     add(2012, 1, "W1-1", 100.0)
     add(2013, 1, "W1-1", 121.0)
     add(2012, 2, "R2-1", 200.0)
-    add(2013, 2, "R2-2", 200.0)
+    add(2013, 2, "R3-1", 200.0)
     add(2012, 3, "D3-1", 300.0)
     add(2013, 3, "D3-1", 300.0, present=False, annotated=False)
     add(2013, 4, "M1-1", 501.0)
