@@ -39,18 +39,24 @@ Where each default comes from (docs/changes.md):
 * ``coverage_m`` 50 m: with the camera poses of the other survey (its detections), a sign left
   without a partner is ``unsurveyed`` instead of removed (or added) unless one of that survey's
   frames had it in view within this many metres ahead (:mod:`signhunter.changes.coverage`).
-* ``evidence_m``, ``evidence_frames``: with the other survey's detections, a sign left without
-  a partner is ``unconfirmed`` instead of removed (or added) where that survey detected a sign
-  alike its own (one MUTCD series and look: :func:`~signhunter.condense.stitch.look_alike`)
-  within ``evidence_m`` of its place in at least ``evidence_frames`` frames
-  (:mod:`signhunter.changes.evidence`; 0: off). Chosen on the two-year world of seed 6200
-  (docs/changes.md, "Seen again"): 15 m and one frame took the added signs' precision from
-  0.22 to 0.40 and the removed ones' from 0.21 to 0.25, with no recall lost.
-* ``min_claim_confidence`` 0.5: a sign left unpaired whose own ``confidence`` (condense's
+* ``evidence_m`` 10 m, ``evidence_frames`` 1, ``evidence_score`` 0.1: with the other survey's
+  sightings (every box of its detection pass down to the sightings threshold: ``run``'s
+  ``sightings.parquet``; else its detections), a sign left without a partner is
+  ``unconfirmed`` instead of removed (or added) where that survey boxed a sign alike its own
+  (one MUTCD series and look: :func:`~signhunter.condense.stitch.look_alike`), scoring at
+  least ``evidence_score``, within ``evidence_m`` of its place in at least ``evidence_frames``
+  frames, and a replacement it undoes is split into its two signs
+  (:mod:`signhunter.changes.evidence`; 0: off). Chosen on the two-year worlds of seeds 6200 and
+  6300 (docs/changes.md, "Seen again"; ``python -m benchmarks.change_evidence``): pooled,
+  replaced 0.32 -> 0.83, added 0.25 -> 0.59, removed 0.33 -> 0.79 precision against the test
+  off, with removed recall 0.55 -> 0.75.
+* ``min_claim_confidence`` 0 (off): a sign left unpaired whose own ``confidence`` (condense's
   learned probability that it is a sign) is under this is ``unconfirmed`` too: a doubtful sign
-  is as likely a false positive of its survey as a change (0: off; tables without the column
-  are not checked). Chosen on seed 6200 beside the evidence: added 0.40 -> 0.44, removed
-  0.25 -> 0.30, no recall lost (0.7 lost removed signs).
+  is as likely a false positive of its survey as a change (tables without the column are not
+  checked). It was 0.5, chosen on seed 6200 when the evidence read only the detections (added
+  0.40 -> 0.44, removed 0.25 -> 0.30); with the sightings it only costs removals: on seeds
+  6200 and 6300 pooled, off against 0.5, removed 0.79 / 0.75 (15/19) against 0.81 / 0.65
+  (13/16), added 0.59 / 0.67 (10/17) against 0.64 / 0.60 (9/14) (docs/changes.md).
 """
 
 from __future__ import annotations
@@ -97,7 +103,7 @@ class ChangesConfig:
     evidence_m: float = 10.0
     evidence_frames: int = 1
     evidence_score: float = 0.1
-    min_claim_confidence: float = 0.5
+    min_claim_confidence: float = 0.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.level, (int, float)) and 0.0 < self.level < 1.0):

@@ -370,19 +370,22 @@ def test_bad_evidence_settings(bad):
 
 
 def test_a_doubtful_sign_makes_no_claim():
-    # the removed D3-1 scores a confidence of 0.3 < 0.5: it is as likely its survey's false
-    # positive as a removal: unconfirmed; at 0.6, or with the check off, removed. The added
-    # M1-1 at 0.45: unconfirmed. A table without the column is not checked (the tests above).
+    # with min_claim_confidence 0.5: the removed D3-1 scores a confidence of 0.3 < 0.5: it is
+    # as likely its survey's false positive as a removal: unconfirmed; at 0.6, or with the
+    # check off (the default), removed. The added M1-1 at 0.45: unconfirmed. A table without
+    # the column is not checked (the tests above).
     old, new = signs(OLD), signs(NEW)
     old["confidence"] = [0.9, 0.9, 0.9, 0.3]
     new["confidence"] = [0.9, 0.9, 0.9, 0.45]
-    t = detect_changes(old, new, SIGMA2).table
+    claims = replace(SIGMA2, min_claim_confidence=0.5)
+    t = detect_changes(old, new, claims).table
     assert t.loc[t["old_label"] == "D3-1", "change"].item() == "unconfirmed"
     assert t.loc[t["new_label"] == "M1-1", "change"].item() == "unconfirmed"
     old["confidence"] = [0.9, 0.9, 0.9, 0.6]
-    t = detect_changes(old, new, SIGMA2).table
+    t = detect_changes(old, new, claims).table
     assert t.loc[t["old_label"] == "D3-1", "change"].item() == "removed"
-    t = detect_changes(old, new, replace(SIGMA2, min_claim_confidence=0.0)).table
+    assert ChangesConfig().min_claim_confidence == 0.0
+    t = detect_changes(old, new, SIGMA2).table
     assert t.loc[t["new_label"] == "M1-1", "change"].item() == "added"
     with pytest.raises(ConfigError, match="min_claim_confidence"):
         ChangesConfig(min_claim_confidence=1.5)

@@ -6,6 +6,7 @@ import json
 
 from changes_tables import NEW, OLD, signs
 
+from signhunter.changes.config import ChangesConfig
 from signhunter.changes.stage import detect_changes
 from signhunter.changes.years import survey_years
 from signhunter.report.data import load_run
@@ -30,12 +31,14 @@ def test_the_map_styles_each_change_apart(tmp_path):
 
 
 def test_the_claims_left_out_are_drawn_and_counted(tmp_path):
-    # the removed D3-1 scores 0.3: unconfirmed; the legend counts it, its dot is pale orange;
-    # no sign is unsurveyed, so that key is left out of the legend
+    # the removed D3-1 scores 0.3, under a claim cut of 0.5: unconfirmed; the legend counts
+    # it, its dot is pale orange; no sign is unsurveyed, so that key is left out of the legend
     old, new = signs(OLD), signs(NEW)
     old["confidence"] = [0.9, 0.9, 0.9, 0.3]
     write_table(new, tmp_path / "signs.parquet", "signs")
-    detect_changes(old, new).write(tmp_path / "changes.parquet")
+    detect_changes(old, new, ChangesConfig(min_claim_confidence=0.5)).write(
+        tmp_path / "changes.parquet"
+    )
     page = build_report(load_run(tmp_path))
     assert 'class="change unconfirmed"' in page and "unconfirmed (1)" in page
     assert "#fdd0a2" in page and "unsurveyed (" not in page
