@@ -137,6 +137,8 @@ def detect_command(
         chunk_frames=chunk,
         boxes_only=boxes_only,
     )
+    if sightings is None and sightings_threshold != DEFAULT_SIGHTINGS_THRESHOLD:
+        raise ConfigError("--sightings-threshold names no table: give --sightings FILE too")
     if sightings is not None:  # one pass at the lower cut; a bad threshold fails first
         if sightings == STDIO:
             raise ConfigError("--sightings needs a file: standard output carries the detections")

@@ -148,6 +148,7 @@ def test_detect_writes_its_sightings_from_the_same_pass(trained, tmp_path):
     for bad, why in (
         (["--sightings", "-"], "--sightings needs a file"),
         (["--sightings", tmp_path / "x.parquet"], "is the detections' own output"),
+        (["--sightings-threshold", 0.2], "--sightings-threshold names no table"),
         (["--sightings", seen, "--sightings-threshold", 0], "sightings threshold 0.0"),
     ):
         r = detect(root, tmp_path / "x.parquet", model, "--score-threshold", 0.02, *bad)
