@@ -46,18 +46,27 @@ def detections_in(folder: Path) -> pd.DataFrame | None:
 
     folder = Path(folder)
     dets_path, seen_path = folder / "detections.parquet", folder / SIGHTINGS_FILE
-    dets = read_table(dets_path, "detections") if dets_path.is_file() else None
     if seen_path.is_file():
         seen = read_table(seen_path, "detections")
-        if dets is None or _one_pass(seen, dets):
+        if not dets_path.is_file() or _one_pass(seen, dets_path):
             return seen
-    return dets
+    return read_table(dets_path, "detections") if dets_path.is_file() else None
 
 
-def _one_pass(a: pd.DataFrame, b: pd.DataFrame) -> bool:
-    """Whether two detections tables say they come of one model over one set of segments."""
-    meta_a, meta_b = (t.attrs.get("signhunter", {}) or {} for t in (a, b))
-    return all(meta_a.get(k) == meta_b.get(k) for k in ("model_sha256", "segments"))
+def _one_pass(sightings: pd.DataFrame, detections: Path) -> bool:
+    """Whether a sightings table and the detections file beside it say they come of one model
+    over one set of segments (the file's metadata only is read; an unreadable one: no)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from signhunter.tables import read_metadata_from_schema
+
+    try:
+        theirs = read_metadata_from_schema(pq.read_schema(detections))
+    except (pa.ArrowInvalid, OSError):
+        return False
+    mine = sightings.attrs.get("signhunter", {}) or {}
+    return all(mine.get(k) == theirs.get(k) for k in ("model_sha256", "segments"))
 
 
 def cameras_in(folder: Path, detections: pd.DataFrame | None = None) -> pd.DataFrame | None:
@@ -83,18 +92,29 @@ def surveys_in(old_folder: Path, new_folder: Path) -> dict:
     return out
 
 
+def camera_frame(lat, lon, cam_lat, cam_lon, heading_deg):
+    """``east, north, forward, side``: (places x cameras) metres from each camera to each place
+    (``lat``, ``lon``; the cameras' positions and headings as arrays) on the Haversine sphere at
+    the camera's own scale, ``forward`` along its heading and ``side`` to its right."""
+    lat, lon = np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64)
+    c_lat = np.asarray(cam_lat, dtype=np.float64)[None, :]
+    c_lon = np.asarray(cam_lon, dtype=np.float64)[None, :]
+    h = np.radians(np.asarray(heading_deg, dtype=np.float64))[None, :]
+    north = np.radians(lat[:, None] - c_lat) * HAVERSINE_R
+    east = np.radians(lon[:, None] - c_lon) * HAVERSINE_R * np.cos(np.radians(c_lat))
+    forward = east * np.sin(h) + north * np.cos(h)
+    side = east * np.cos(h) - north * np.sin(h)
+    return east, north, forward, side
+
+
 def covered(lat: np.ndarray, lon: np.ndarray, cameras: pd.DataFrame, ahead_m: float) -> np.ndarray:
     """Per place (``lat``, ``lon`` arrays): whether any camera of ``cameras`` had it in view."""
     lat, lon = np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64)
     if not len(lat) or cameras.empty:
         return np.zeros(len(lat), dtype=bool)
-    c_lat = cameras["camera_lat"].to_numpy(np.float64)
-    c_lon = cameras["camera_lon"].to_numpy(np.float64)
-    h = np.radians(cameras["camera_heading"].to_numpy(np.float64))
-    north = np.radians(lat[:, None] - c_lat[None, :]) * HAVERSINE_R
-    east = np.radians(lon[:, None] - c_lon[None, :]) * HAVERSINE_R * np.cos(np.radians(c_lat))
-    forward = east * np.sin(h) + north * np.cos(h)
-    side = east * np.cos(h) - north * np.sin(h)
+    _, _, forward, side = camera_frame(
+        lat, lon, cameras["camera_lat"], cameras["camera_lon"], cameras["camera_heading"]
+    )
     seen = (forward >= MIN_AHEAD_M) & (forward <= ahead_m)
     seen &= np.abs(side) <= forward * np.tan(np.radians(HALF_FOV_DEG))
     return seen.any(axis=1)

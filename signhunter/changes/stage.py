@@ -306,7 +306,10 @@ def detect_changes(
         rows += [_row(road, "added", n=n.iloc[j]) for j in sorted(set(range(len(n))) - set(p.cols))]
     seen = survey_sightings(old_detections, new_detections, config) if config.evidence_m else {}
     evidence = (seen, summary.shifts, config)
-    table = _frame(split_replacements(_frame(rows), *evidence).to_dict("records"))
+    table = _frame(rows)
+    split = split_replacements(table, *evidence)
+    if split is not table:  # a replacement split in two: its rows typed as the others
+        table = _frame(split.to_dict("records"))
     _coverage(table, "removed", "old", new_cameras, config.coverage_m)
     _coverage(table, "added", "new", old_cameras, config.coverage_m)
     confirm_unpaired(table, *evidence)

@@ -32,9 +32,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from signhunter.changes.coverage import camera_frame
 from signhunter.changes.stage import road_of
 from signhunter.errors import InputError
-from signhunter.geo import HAVERSINE_R, haversine_m
+from signhunter.geo import haversine_m
 from signhunter.tables import read_table
 
 SAME_PLACE_M = 0.01  # synth moves a post by 1.5-6 m; anything less is the same place
@@ -83,17 +84,12 @@ def in_view(lat, lon, facing_deg, poses: pd.DataFrame, geometry: ViewGeometry) -
     camera of ``poses`` (true positions and headings) had it within the geometry's distances,
     inside its field of view, the face turned to the camera by at most ``max_facing_deg``."""
     lat = np.asarray(lat, dtype=np.float64)
-    lon = np.asarray(lon, dtype=np.float64)
     facing = np.asarray(facing_deg, dtype=np.float64)
     if not len(lat) or poses.empty:
         return np.zeros(len(lat), dtype=bool)
-    c_lat = poses["true_lat"].to_numpy(np.float64)[None, :]
-    c_lon = poses["true_lon"].to_numpy(np.float64)[None, :]
-    h = np.radians(poses["true_heading"].to_numpy(np.float64))[None, :]
-    north = np.radians(lat[:, None] - c_lat) * HAVERSINE_R
-    east = np.radians(lon[:, None] - c_lon) * HAVERSINE_R * np.cos(np.radians(c_lat))
-    forward = east * np.sin(h) + north * np.cos(h)
-    side = east * np.cos(h) - north * np.sin(h)
+    east, north, forward, side = camera_frame(
+        lat, lon, poses["true_lat"], poses["true_lon"], poses["true_heading"]
+    )
     dist = np.hypot(east, north)
     seen = (dist >= geometry.min_distance_m) & (dist <= geometry.max_distance_m) & (forward > 0)
     seen &= np.abs(side) <= forward * np.tan(np.radians(geometry.hfov_deg / 2.0))
